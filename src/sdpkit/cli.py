@@ -1,0 +1,100 @@
+"""The ``sdp`` command: parsing and printing only; all work is done by the library.
+
+Every command takes ``--json`` to print machine-readable output on stdout. Errors in
+the user's input are printed as one line ``error: ...`` on stderr with exit code 2.
+Sub-commands owned by other parts of the package register themselves through
+``register(app)`` functions listed in :data:`_PLUGINS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from typing import Any
+
+import typer
+
+app = typer.Typer(
+    name="sdp",
+    help="sdpkit: discrete simulation models of continuous systems, studied and designed.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True)
+app.add_typer(design_app, name="design")
+
+#: modules with a ``register(app, design_app)`` function adding their commands.
+_PLUGINS = (
+    "sdpkit._cli_workbench",
+    "sdpkit.design._cli",
+    "sdpkit.nonlinear._cli",
+    "sdpkit.precision._cli",
+)
+
+
+def emit_json(obj: Any) -> None:
+    """Print ``obj`` as JSON (numpy values and non-finite floats made JSON-safe)."""
+    from .report import to_jsonable
+
+    typer.echo(json.dumps(to_jsonable(obj), indent=2))
+
+
+def fail(message: str) -> None:
+    """Stop with a one-line error message and exit code 2."""
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+def user_errors(func):
+    """Decorator for commands: a ValueError/TypeError from the library becomes ``error: ...``."""
+    import functools
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except (ValueError, TypeError, FileNotFoundError) as exc:
+            fail(str(exc))
+
+    return wrapper
+
+
+def parse_floats(text: str, what: str) -> list[float]:
+    """Parse a space- or comma-separated list of numbers given on the command line."""
+    parts = [p for p in text.replace(",", " ").split() if p]
+    if not parts:
+        raise ValueError(f"{what} is empty; give numbers separated by spaces or commas")
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"{what} must be numbers separated by spaces or commas, got {text!r}") from None
+
+
+def _register_plugins() -> None:
+    for mod in _PLUGINS:
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            # a part of the package that is not built yet; anything else is a real error
+            if exc.name == mod:
+                continue
+            raise
+        m.register(app, design_app)
+
+
+_register_plugins()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sdp`` program."""
+    try:
+        app(args=argv, prog_name="sdp", standalone_mode=True)
+    except SystemExit as exc:  # typer/click exit
+        return int(exc.code or 0)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
