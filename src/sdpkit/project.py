@@ -30,7 +30,7 @@ __all__ = ["load_project", "run_project", "ProjectContext", "ProjectError", "SEC
 
 #: top-level table -> "module:function" of its handler, run in this order.
 SECTION_HANDLERS: dict[str, str] = {
-    "study": "sdpkit.study:project_section",
+    "study": "sdpkit._workbench:project_section",
     "design": "sdpkit.design._project:project_section",
     "nonlinear": "sdpkit.nonlinear._project:project_section",
     "wordlength": "sdpkit.precision._project:project_section",

@@ -1,0 +1,63 @@
+"""sdpkit: the Simulator Design Package.
+
+Turn continuous models into discrete simulation models that are accurate at the frame
+time you can afford, with exact references, error studies and reports.
+
+The public API is what this module exports; everything in underscored modules and the
+submodules' internals may change.
+"""
+
+from .methods import Method, discretize, get_method, methods
+from .metrics import INDICES, error_index, error_indices
+from .model import DiscreteModel, DiscreteResponse
+from .reference import Response, reference, time_grid
+from .signals import (
+    Signal,
+    from_csv,
+    polynomial,
+    ramp,
+    sampled,
+    signal_from_spec,
+    sine,
+    step,
+)
+from .study import SweepRecord, SweepResult, sweep
+from .systems import LTISystem, as_system, ss, tf, zpk
+
+__all__ = [
+    "LTISystem",
+    "tf",
+    "zpk",
+    "ss",
+    "as_system",
+    "discretize",
+    "methods",
+    "get_method",
+    "Method",
+    "DiscreteModel",
+    "DiscreteResponse",
+    "reference",
+    "time_grid",
+    "Response",
+    "Signal",
+    "step",
+    "ramp",
+    "sine",
+    "polynomial",
+    "sampled",
+    "from_csv",
+    "signal_from_spec",
+    "error_index",
+    "error_indices",
+    "INDICES",
+    "sweep",
+    "SweepResult",
+    "SweepRecord",
+]
+
+try:
+    from importlib.metadata import version as _version
+
+    __version__ = _version("sdpkit")
+except Exception:  # pragma: no cover
+    __version__ = "0.0.0"

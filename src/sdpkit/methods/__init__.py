@@ -1,0 +1,163 @@
+"""The registry of named discretization and simulation methods.
+
+Each method is a :class:`Method`: a validated record with its name, family, expected
+order of accuracy, options (with types, defaults and checks) and the function that
+builds the :class:`~sdpkit.model.DiscreteModel`. :func:`discretize` looks a method up
+by name (unknown names raise ``ValueError`` listing the valid ones), checks ``T`` and
+the options (an option that does not apply to the method is ignored with a warning,
+unlike python-control issue #900) and calls it.
+
+Families (one module each): ``mapping`` (zoh, foh, impulse, tustin, matched,
+forward/backward Euler), ``multistep`` (integration-operator substitution: Euler, AB-k,
+Adams-Moulton/Schneider, delayed Tustin, Milne, a user operator), ``zforms``
+(Boxer-Thaler, Madwed), ``sage`` (Sage's optimum discrete approximation) and
+``runge_kutta`` (RK2, RK4).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+from ..model import DiscreteModel
+from ..systems import LTISystem, as_system
+
+__all__ = ["Method", "Option", "register", "methods", "get_method", "discretize", "REGISTRY"]
+
+
+@dataclass(frozen=True)
+class Option:
+    """A method option: name, converter (float, int, ...), default and a check.
+
+    ``check(value, T)`` returns an error message (str) when the value is invalid.
+    """
+
+    name: str
+    convert: Callable[[Any], Any]
+    default: Any
+    doc: str
+    check: Callable[[Any, float], str | None] | None = None
+
+
+@dataclass(frozen=True)
+class Method:
+    """A named method of the registry."""
+
+    name: str
+    family: str
+    summary: str
+    build: Callable[[LTISystem, float, Mapping[str, Any]], DiscreteModel]
+    options: tuple[Option, ...] = ()
+    aliases: tuple[str, ...] = ()
+    order: int | None = None
+    z_form: bool = True
+    siso_only: bool = False
+    preserves: tuple[str, ...] = ()
+    reference: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name or self.name != self.name.lower() or " " in self.name:
+            raise ValueError(f"method names are lower-case-with-hyphens, got {self.name!r}")
+        names = [o.name for o in self.options]
+        if len(set(names)) != len(names):
+            raise ValueError(f"method {self.name!r} declares an option twice")
+
+    def resolve_options(self, T: float, given: Mapping[str, Any]) -> dict[str, Any]:
+        """Convert and check the options; warn about (and drop) ones that do not apply."""
+        known = {o.name: o for o in self.options}
+        out: dict[str, Any] = {}
+        for k, v in given.items():
+            if k not in known:
+                valid = ", ".join(known) if known else "none"
+                warnings.warn(
+                    f"option {k!r} does not apply to method {self.name!r} and is ignored (its options: {valid})",
+                    UserWarning,
+                    stacklevel=4,
+                )
+                continue
+        for o in self.options:
+            v = given.get(o.name, o.default)
+            if v is not None:
+                try:
+                    v = o.convert(v)
+                except (TypeError, ValueError):
+                    raise ValueError(f"option {o.name!r} of method {self.name!r}: cannot use {v!r} ({o.doc})") from None
+                if o.check is not None:
+                    msg = o.check(v, T)
+                    if msg:
+                        raise ValueError(f"option {o.name!r} of method {self.name!r}: {msg}")
+            out[o.name] = v
+        return out
+
+
+REGISTRY: dict[str, Method] = {}
+_ALIASES: dict[str, str] = {}
+
+
+def register(method: Method) -> Method:
+    """Add a method to the registry (names and aliases must be new)."""
+    for n in (method.name, *method.aliases):
+        if n in REGISTRY or n in _ALIASES:
+            raise ValueError(f"method name {n!r} is already registered")
+    REGISTRY[method.name] = method
+    for a in method.aliases:
+        _ALIASES[a] = method.name
+    return method
+
+
+def get_method(name: str) -> Method:
+    """The method registered under ``name`` (or one of its aliases)."""
+    if not isinstance(name, str):
+        raise TypeError(f"a method is given by its name (a string), got {name!r}")
+    key = name.strip().lower().replace("_", "-")
+    key = _ALIASES.get(key, key)
+    if key not in REGISTRY:
+        raise ValueError(f"unknown method {name!r}; valid methods: {', '.join(sorted(REGISTRY))}")
+    return REGISTRY[key]
+
+
+def methods(family: str | None = None) -> list[Method]:
+    """All registered methods (optionally of one family), in registry order."""
+    out = list(REGISTRY.values())
+    if family is not None:
+        fams = sorted({m.family for m in out})
+        if family not in fams:
+            raise ValueError(f"unknown method family {family!r}; valid: {', '.join(fams)}")
+        out = [m for m in out if m.family == family]
+    return out
+
+
+def check_period(T: Any) -> float:
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise TypeError(f"the sampling period T must be a number of seconds, got {T!r}") from None
+    if not math.isfinite(T) or T <= 0:
+        raise ValueError(f"the sampling period T must be a finite number of seconds > 0, got {T}")
+    return T
+
+
+def discretize(system: Any, T: float, method: str = "zoh", **options: Any) -> DiscreteModel:
+    """The discrete model of ``system`` at sampling period ``T`` (s) by ``method``.
+
+    ``system`` is anything :func:`sdpkit.as_system` accepts (sdpkit, scipy.signal or
+    python-control systems). See :func:`methods` for the names and their options.
+    """
+    sys = as_system(system)
+    T = check_period(T)
+    m = get_method(method)
+    if m.siso_only and not sys.is_siso:
+        raise ValueError(f"method {m.name!r} needs a SISO system; this one has {sys.n_inputs} inputs and {sys.n_outputs} outputs")
+    opts = m.resolve_options(T, options)
+    model = m.build(sys, T, opts)
+    return model
+
+
+# populate the registry (order = listing order)
+from . import mapping as _mapping  # noqa: E402,F401
+from . import multistep as _multistep  # noqa: E402,F401
+from . import runge_kutta as _runge_kutta  # noqa: E402,F401
+from . import sage as _sage  # noqa: E402,F401
+from . import zforms as _zforms  # noqa: E402,F401

@@ -1,0 +1,381 @@
+"""Compiled rounding kernels: one correctly rounded conversion, and the arithmetic built on it.
+
+Everything here works on float64 values and returns float64 values that lie on the
+target format's grid. A format is passed as five integers
+``(t, emin, emax, sub, sat)``: significand bits (leading bit included), exponent range,
+subnormals on (1) or off (0), saturate on overflow (1) or overflow to infinity (0).
+The rounding mode is an integer code (:data:`NEAREST` ... :data:`STOCHASTIC`).
+
+The core, :func:`round_core`, rounds the exact value ``(x + tail) * 2**shift`` where
+``x = RN64(x + tail)`` and only the *direction* of the tail is known (``d`` = +1 when it
+increases ``|x|``, -1 when it decreases it, 0 when there is no tail). That is all a
+correct rounding to ``t <= 53`` bits needs: the exact value lies strictly between two
+consecutive doubles, no point of the target grid lies strictly between them, and the
+only case where the exact position matters (a grid midpoint strictly between them, which
+happens for t = 53 only) is decided by ``x = RN64(v)`` itself. The double's significand
+is extended by two bits so that the midpoint of the two doubles, which stands in for the
+exact value, is an integer; this also covers the binade edge just below a power of two,
+where the double below ``x`` is only half an ulp away.
+
+The operations (add, sub, mul, div, sqrt) produce ``x`` and the tail's direction with
+error-free transformations (TwoSum; Dekker's FMA-free TwoProd; the exact residual of a
+quotient or square root), on operands scaled to [0.5, 2) so that no intermediate
+underflows or overflows; the scale goes into ``shift``. They are correctly rounded for
+every format with t <= 53 and every rounding mode except stochastic, whose probability
+is computed from that midpoint stand-in (off by at most 2**(t-54)) for inexact operations.
+
+Randomness (stochastic rounding) enters as 63-bit non-negative integers: an array for the
+vectorized conversions, a SplitMix64 state (one uint64 in an array) for the scalar ops
+used inside compiled simulations. There is no global random state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import int64, njit
+
+NEAREST = 0
+ZERO = 1
+UP = 2
+DOWN = 3
+STOCHASTIC = 4
+
+_TWO53 = 9007199254740992.0
+_SPLIT = 134217729.0  # 2**27 + 1, Dekker's splitter for 53-bit doubles
+
+
+@njit(cache=True, inline="always")
+def bitlen(n):
+    """Number of bits of a non-negative int64 (0 for 0)."""
+    b = 0
+    if n >> 32:
+        n >>= 32
+        b += 32
+    if n >> 16:
+        n >>= 16
+        b += 16
+    if n >> 8:
+        n >>= 8
+        b += 8
+    if n >> 4:
+        n >>= 4
+        b += 4
+    if n >> 2:
+        n >>= 2
+        b += 2
+    if n >> 1:
+        n >>= 1
+        b += 1
+    return b + n
+
+
+@njit(cache=True, inline="always")
+def splitmix63(state):
+    """Next 63-bit random integer from a SplitMix64 state ``state[0]`` (uint64), advanced."""
+    z = state[0] + np.uint64(0x9E3779B97F4A7C15)
+    state[0] = z
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return int64(z >> np.uint64(1))
+
+
+_ABS = 0x7FFFFFFFFFFFFFFF
+_FRAC = 0xFFFFFFFFFFFFF  # 52 fraction bits
+_HIDDEN = 0x10000000000000  # 2**52
+
+
+@njit(cache=True, inline="always")
+def _bits(x):
+    return np.float64(x).view(np.int64)
+
+
+@njit(cache=True, inline="always")
+def _from_bits(b):
+    return np.int64(b).view(np.float64)
+
+
+@njit(cache=True)
+def _overflow(neg, t, emax, sat, mode):
+    """The result of an overflow: the largest finite value or an infinity, by mode."""
+    maxf = _from_bits(((emax + 1023) << 52) | (((int64(1) << t) - 2) << (53 - t)) & _ABS)
+    if sat or mode == ZERO:
+        big = maxf
+    elif mode == UP:
+        big = maxf if neg else math.inf
+    elif mode == DOWN:
+        big = math.inf if neg else maxf
+    else:
+        big = math.inf
+    return -big if neg else big
+
+
+@njit(cache=True)
+def _compose(neg, K, q):
+    """The double ``(-1)**neg * K * 2**q`` (exact: the caller guarantees it is a double)."""
+    if K == 0:
+        return -0.0 if neg else 0.0
+    bl = bitlen(K)
+    er = q + bl - 1
+    if er >= -1022:
+        if bl <= 53:
+            sig = K << (53 - bl)
+        else:
+            sig = K >> (bl - 53)
+        b = ((er + 1023) << 52) | (sig & _FRAC)
+    else:
+        b = K << (q + 1074)
+    if neg:
+        b |= np.int64(-9223372036854775807 - 1)
+    return _from_bits(b)
+
+
+@njit(cache=True)
+def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
+    """Round ``(x + tail) * 2**shift`` to the format; ``x`` finite and non-zero.
+
+    ``d`` is the direction of the tail relative to ``|x|`` (see the module docstring) and
+    ``r63`` a uniform random integer in [0, 2**63) used by stochastic rounding only.
+    """
+    u = _bits(x)
+    neg = u < 0
+    a = u & _ABS
+    ef = a >> 52
+    e = ef - 1023 + shift
+    # fast path: x normal, the result's binade normal in the format, tail not on the grid
+    if ef != 0 and e >= emin and e <= emax and t <= 52:
+        sh = 53 - t
+        rem = a & ((int64(1) << sh) - 1)
+        if d == 0 or rem != 0:
+            half = int64(1) << (sh - 1)
+            up = False
+            if mode == NEAREST:
+                if rem > half:
+                    up = True
+                elif rem == half:
+                    up = d > 0 or (d == 0 and ((a >> sh) & 1) == 1)
+            elif mode == UP:
+                up = rem != 0 and not neg
+            elif mode == DOWN:
+                up = rem != 0 and neg
+            elif mode == STOCHASTIC:
+                up = r63 < (((rem << 2) + 2 * d) << (61 - sh))
+            a2 = (((a >> sh) + (1 if up else 0)) << sh) + (int64(shift) << 52)
+            if (a2 >> 52) - 1023 > emax:
+                return _overflow(neg, t, emax, sat, mode)
+            if neg:
+                a2 |= np.int64(-9223372036854775807 - 1)
+            return _from_bits(a2)
+    # general path: extended significand N with two extra bits, exponent E2
+    if ef == 0:
+        M = a  # double subnormal (then d == 0)
+        E2 = -1076 + shift
+    else:
+        M = (a & _FRAC) | _HIDDEN
+        E2 = ef - 1077 + shift
+    if d == 0:
+        N = M << 2
+    elif d > 0:
+        N = (M << 2) + 2
+    elif M == _HIDDEN:  # x a power of two, exact value just below it
+        N = (M << 2) - 1
+    else:
+        N = (M << 2) - 2
+    em = E2 + bitlen(N) - 1  # exponent of the leading bit of the exact value
+    if em < emin:
+        q = emin - t + 1 if sub else emin
+    else:
+        q = em - t + 1
+    sh = q - E2
+    if sh <= 0:  # already on the grid (only possible when d == 0)
+        K = N
+        q = E2
+    else:
+        if sh >= 63:
+            kept = int64(0)
+            # N < 2**55 <= 2**(sh-1): strictly below half a quantum, and not zero
+            above = False
+            tie = False
+            inexact = True
+            thr = N >> (sh - 63) if sh - 63 < 63 else int64(0)
+        else:
+            kept = N >> sh
+            rem = N & ((int64(1) << sh) - 1)
+            half = int64(1) << (sh - 1)
+            above = rem > half
+            tie = rem == half
+            inexact = rem != 0
+            thr = rem << (63 - sh)
+        up = False
+        if mode == NEAREST:
+            if above:
+                up = True
+            elif tie:
+                if d == 0:
+                    up = (kept & 1) == 1
+                else:
+                    # the midpoint stand-in is a grid midpoint (t = 53): the exact value
+                    # is on the side of x, which is RN64 of it
+                    up = d < 0
+        elif mode == UP:
+            up = inexact and not neg
+        elif mode == DOWN:
+            up = inexact and neg
+        elif mode == STOCHASTIC:
+            up = r63 < thr
+        K = kept + 1 if up else kept
+    if K == 0:
+        return -0.0 if neg else 0.0
+    if q + bitlen(K) - 1 > emax:
+        return _overflow(neg, t, emax, sat, mode)
+    return _compose(neg, K, q)
+
+
+@njit(cache=True, inline="always")
+def _direction(s, tail):
+    if tail == 0.0:
+        return 0
+    if (tail > 0.0) == (s > 0.0):
+        return 1
+    return -1
+
+
+@njit(cache=True)
+def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
+    """Round one double to the format (NaN, infinities and zeros pass unchanged)."""
+    if x != x or x == 0.0 or math.isinf(x):
+        return x
+    return round_core(x, 0, 0, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always")
+def _two_prod(a, b):
+    p = a * b
+    c = _SPLIT * a
+    ah = c - (c - a)
+    al = a - ah
+    c = _SPLIT * b
+    bh = c - (c - b)
+    bl = b - bh
+    err = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, err
+
+
+@njit(cache=True)
+def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a + b`` (both doubles) in the format."""
+    s = a + b
+    if s == 0.0:
+        if a != 0.0 or b != 0.0:  # exact cancellation x + (-x)
+            return -0.0 if mode == DOWN else 0.0
+        if mode == DOWN:  # signed zeros: -0 unless both are +0
+            neg = math.copysign(1.0, a) < 0.0 or math.copysign(1.0, b) < 0.0
+            return -0.0 if neg else 0.0
+        return s
+    if s != s:
+        return s
+    if math.isinf(s):
+        if math.isinf(a) or math.isinf(b):
+            return s
+        # overflow of the double sum: halve both (exact at these magnitudes)
+        a2 = a * 0.5
+        b2 = b * 0.5
+        s = a2 + b2
+        bb = s - a2
+        err = (a2 - (s - bb)) + (b2 - bb)
+        return round_core(s, _direction(s, err), 1, t, emin, emax, sub, sat, mode, r63)
+    bb = s - a
+    err = (a - (s - bb)) + (b - bb)
+    return round_core(s, _direction(s, err), 0, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True)
+def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a - b``."""
+    return add_scalar(a, -b, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True)
+def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a * b``."""
+    if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
+        return a * b
+    ma, ea = math.frexp(a)
+    mb, eb = math.frexp(b)
+    p, err = _two_prod(ma, mb)
+    return round_core(p, _direction(p, err), ea + eb, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True)
+def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a / b`` (the tail's sign from the exact residual)."""
+    if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
+        return round_scalar(a / b, t, emin, emax, sub, sat, mode, r63)
+    ma, ea = math.frexp(a)
+    mb, eb = math.frexp(b)
+    q = ma / mb
+    p, e = _two_prod(q, mb)
+    r = (ma - p) - e  # exact: ma = q*mb + r
+    tail = r if mb > 0.0 else -r  # sign of r/mb
+    return round_core(q, _direction(q, tail), ea - eb, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True)
+def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded square root (the tail's sign from the exact residual a - s*s)."""
+    if a != a or a == 0.0:  # NaN, and sqrt(-0) = -0
+        return a
+    if a < 0.0:
+        return math.nan
+    if math.isinf(a):
+        return a
+    m, e = math.frexp(a)  # a = m 2**e, m in [0.5, 1)
+    if e % 2 != 0:
+        m2 = m * 2.0
+        k = (e - 1) // 2
+    else:
+        m2 = m * 4.0
+        k = (e - 2) // 2
+    s = math.sqrt(m2)  # in [1, 2)
+    p, err = _two_prod(s, s)
+    r = (m2 - p) - err
+    return round_core(s, _direction(s, r), k, t, emin, emax, sub, sat, mode, r63)
+
+
+# ---------------------------------------------------------------- vectorized drivers
+
+
+@njit(cache=True)
+def round_array(x, out, t, emin, emax, sub, sat, mode, rnd):
+    """``out[i] = round(x[i])``; ``rnd`` holds one 63-bit random integer per element
+    (stochastic mode) or is a length-1 dummy."""
+    stoch = mode == STOCHASTIC
+    for i in range(x.size):
+        r = rnd[i] if stoch else int64(0)
+        out[i] = round_scalar(x[i], t, emin, emax, sub, sat, mode, r)
+
+
+@njit(cache=True)
+def binop_array(op, a, b, out, t, emin, emax, sub, sat, mode, rnd):
+    """Element-wise correctly rounded op: 0 add, 1 sub, 2 mul, 3 div."""
+    stoch = mode == STOCHASTIC
+    for i in range(a.size):
+        r = rnd[i] if stoch else int64(0)
+        if op == 0:
+            out[i] = add_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        elif op == 1:
+            out[i] = sub_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        elif op == 2:
+            out[i] = mul_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        else:
+            out[i] = div_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+
+
+@njit(cache=True)
+def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
+    stoch = mode == STOCHASTIC
+    for i in range(a.size):
+        r = rnd[i] if stoch else int64(0)
+        out[i] = sqrt_scalar(a[i], t, emin, emax, sub, sat, mode, r)

@@ -1,0 +1,261 @@
+"""Exact reference responses of continuous LTI systems.
+
+For an input with a linear generator (step, ramp, sine, polynomial and their sums; see
+:mod:`sdpkit.signals`) the forced response is the free response of the plant augmented
+with the generator::
+
+    d/dt [x; w] = [[A, B H], [0, F]] [x; w],   [x; w](0) = [0; w0],   y = [C, D H] [x; w]
+
+so ``y(t)`` is one matrix exponential away. On a uniform grid the transition matrix
+``expm(M T)`` is applied step by step and the state is re-anchored with
+``expm(M t_k)`` every :data:`ANCHOR` steps, which keeps the relative error near 1e-13
+however long the horizon. A sampled input is treated as exactly its piecewise-linear
+interpolation and propagated interval by interval with the same augmented exponential.
+
+The report's "ideal" response, classical RK4 at a finer step, is available as
+``method="rk4"`` (``substeps`` RK4 steps per sampling period).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+from .signals import Sampled, Signal
+from .systems import LTISystem, as_system
+
+__all__ = ["Response", "reference", "time_grid", "REFERENCE_METHODS"]
+
+#: re-anchor the propagated state with a fresh matrix exponential every ANCHOR steps
+ANCHOR = 128
+REFERENCE_METHODS = ("exact", "rk4")
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """A sampled response: times, outputs (n,) for one output or (n, p), and input."""
+
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    label: str = ""
+    method: str = "exact"
+
+    def __post_init__(self) -> None:
+        for k in ("t", "y", "u"):
+            a = np.array(getattr(self, k))
+            a.setflags(write=False)
+            object.__setattr__(self, k, a)
+
+    @property
+    def dynamic_range(self) -> float:
+        """max(y) - min(y) over the samples (0 for a constant response)."""
+        return float(np.max(self.y) - np.min(self.y)) if self.y.size else 0.0
+
+
+def _check_T(T: Any) -> float:
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise TypeError(f"the sampling period T must be a number of seconds, got {T!r}") from None
+    if not math.isfinite(T) or T <= 0:
+        raise ValueError(f"the sampling period T must be a finite number of seconds > 0, got {T}")
+    return T
+
+
+def time_grid(T: float, t_final: float) -> np.ndarray:
+    """Sampling instants ``0, T, 2T, ...`` up to ``t_final`` (included within 1e-9 T)."""
+    T = _check_T(T)
+    try:
+        t_final = float(t_final)
+    except (TypeError, ValueError):
+        raise TypeError(f"t_final must be a number of seconds, got {t_final!r}") from None
+    if not math.isfinite(t_final) or t_final < 0:
+        raise ValueError(f"t_final must be a finite number of seconds >= 0, got {t_final}")
+    n = int(math.floor(t_final / T + 1e-9)) + 1
+    if n > 50_000_000:
+        raise ValueError(f"t_final / T gives {n} samples; more than 5e7 is not supported")
+    return np.arange(n) * T
+
+
+def _signals_for(system: LTISystem, signal: Signal | Sequence[Signal]) -> list[Signal]:
+    sigs = [signal] if isinstance(signal, Signal) else list(signal)
+    if not all(isinstance(s, Signal) for s in sigs):
+        raise TypeError("the input must be an sdpkit signal (step, ramp, sine, ...) or a list of them, one per input")
+    if len(sigs) != system.n_inputs:
+        raise ValueError(f"the system has {system.n_inputs} inputs but {len(sigs)} input signals were given")
+    return sigs
+
+
+def _augmented(system: LTISystem, sigs: list[Signal]):
+    gens = [s.generator() for s in sigs]
+    if any(g is None for g in gens):
+        return None
+    n = system.order
+    F = sla.block_diag(*[g[0] for g in gens])
+    H = sla.block_diag(*[g[1] for g in gens])  # (m, q)
+    w0 = np.concatenate([g[2] for g in gens])
+    q = F.shape[0]
+    M = np.zeros((n + q, n + q))
+    M[:n, :n] = system.A
+    M[:n, n:] = system.B @ H
+    M[n:, n:] = F
+    Cz = np.hstack([system.C, system.D @ H])
+    z0 = np.concatenate([np.zeros(n), w0])
+    return M, Cz, z0
+
+
+def _exact_uniform(M, Cz, z0, T, N):
+    Phi = sla.expm(M * T)
+    Z = np.empty((N, len(z0)))
+    z = z0.copy()
+    for k in range(N):
+        if k % ANCHOR == 0 and k:
+            z = sla.expm(M * (k * T)) @ z0
+        Z[k] = z
+        z = Phi @ z
+    return Z @ Cz.T
+
+
+def _exact_grid(M, Cz, z0, t):
+    Z = np.empty((len(t), len(z0)))
+    z = z0.copy()
+    tprev = 0.0
+    cache: dict[float, np.ndarray] = {}
+    for k, tk in enumerate(t):
+        h = tk - tprev
+        if h:
+            key = round(h, 15)
+            if key not in cache:
+                cache[key] = sla.expm(M * h)
+            z = cache[key] @ z
+        Z[k] = z
+        tprev = tk
+    return Z @ Cz.T
+
+
+def _exact_sampled(system: LTISystem, sigs: list[Signal], t: np.ndarray) -> np.ndarray:
+    """Exact response to piecewise-linear inputs, propagated over every breakpoint."""
+    n, m = system.order, system.n_inputs
+    bps = [np.asarray(s.breakpoints) for s in sigs if isinstance(s, Sampled)]
+    for s in sigs:
+        if not isinstance(s, Sampled) and s.generator() is None:
+            raise ValueError(f"no exact reference for the input {s.label!r}")
+    if any(not isinstance(s, Sampled) for s in sigs):
+        raise ValueError(
+            "an exact reference for a mix of sampled and analytic inputs is not supported; "
+            "sample the analytic ones (sdpkit.sampled) or use method='rk4'"
+        )
+    grid = np.unique(np.concatenate([t, *bps, [0.0]]))
+    grid = grid[(grid >= 0) & (grid <= t[-1])]
+    # augmented block for linear input over an interval: [x; u0; du]
+    Ma = np.zeros((n + 2 * m, n + 2 * m))
+    Ma[:n, :n] = system.A
+    Ma[:n, n:n + m] = system.B
+    Ma[n:n + m, n + m:] = np.eye(m)
+    cache: dict[float, np.ndarray] = {}
+    x = np.zeros(n)
+    want = {float(v): i for i, v in enumerate(t)}
+    Y = np.empty((len(t), system.n_outputs))
+    for j, tj in enumerate(grid):
+        u_now = np.array([s(tj) for s in sigs]).reshape(m)
+        if tj in want:
+            Y[want[tj]] = system.C @ x + system.D @ u_now
+        if j + 1 < len(grid):
+            h = grid[j + 1] - tj
+            u_next = np.array([s(grid[j + 1]) for s in sigs]).reshape(m)
+            key = round(h, 15)
+            if key not in cache:
+                cache[key] = sla.expm(Ma * h)[:n]
+            E = cache[key]
+            x = E[:, :n] @ x + E[:, n:n + m] @ u_now + E[:, n + m:] @ ((u_next - u_now) / h)
+    return Y
+
+
+def reference(
+    system: Any,
+    signal: Signal | Sequence[Signal],
+    t: Any = None,
+    *,
+    T: float | None = None,
+    t_final: float | None = None,
+    method: str = "exact",
+    substeps: int = 10,
+) -> Response:
+    """The response of a continuous system to an input, at the instants ``t``.
+
+    Give either ``t`` (increasing times from 0) or ``T`` and ``t_final`` (the grid
+    ``0, T, ..., t_final``). ``method="exact"`` (default) uses the augmented matrix
+    exponential; ``method="rk4"`` is the report's "ideal" (classical RK4 with
+    ``substeps`` steps per interval, the input evaluated where RK4 needs it).
+    """
+    sys = as_system(system)
+    sigs = _signals_for(sys, signal)
+    if method not in REFERENCE_METHODS:
+        raise ValueError(f"unknown reference method {method!r}; valid: {', '.join(REFERENCE_METHODS)}")
+    if t is None:
+        if T is None or t_final is None:
+            raise ValueError("give the times t, or both the sampling period T and t_final")
+        t = time_grid(T, t_final)
+        uniform = float(T)
+    else:
+        t = np.asarray(t, dtype=float).ravel()
+        if t.size == 0:
+            raise ValueError("the time vector t is empty")
+        if not np.all(np.isfinite(t)) or t[0] < 0 or np.any(np.diff(t) <= 0):
+            raise ValueError("the times t must be finite, start at t >= 0 and increase strictly")
+        d = np.diff(t)
+        uniform = float(d[0]) if d.size and t[0] == 0 and np.allclose(d, d[0], rtol=1e-12, atol=0) else None
+    u = np.column_stack([s(t) for s in sigs])
+    label = " , ".join(s.label for s in sigs)
+    if method == "rk4":
+        y = _rk4_ideal(sys, sigs, t, int(substeps))
+    else:
+        aug = _augmented(sys, sigs)
+        if aug is None:
+            y = _exact_sampled(sys, sigs, t)
+        else:
+            M, Cz, z0 = aug
+            if uniform is not None:
+                y = _exact_uniform(M, Cz, z0, uniform, len(t))
+            else:
+                y = _exact_grid(M, Cz, z0, t)
+    if sys.n_outputs == 1:
+        y = y.reshape(-1)
+    if sys.n_inputs == 1:
+        u = u.reshape(-1)
+    if not np.all(np.isfinite(y)):
+        raise ValueError("the exact response overflowed (an unstable system over too long a horizon)")
+    return Response(t=t, y=y, u=u, label=label, method=method)
+
+
+def _rk4_ideal(sys: LTISystem, sigs: list[Signal], t: np.ndarray, substeps: int) -> np.ndarray:
+    if substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    from .methods.runge_kutta import TABLEAUS, linear_rk_maps
+
+    tab = TABLEAUS["rk4"]
+    n = sys.order
+    Y = np.empty((len(t), sys.n_outputs))
+    x = np.zeros(n)
+    cache: dict[float, tuple] = {}
+    for k, tk in enumerate(t):
+        uk = np.array([s(tk) for s in sigs]).reshape(-1)
+        Y[k] = sys.C @ x + sys.D @ uk
+        if k + 1 < len(t):
+            h = (t[k + 1] - tk) / substeps
+            key = round(h, 15)
+            if key not in cache:
+                cache[key] = linear_rk_maps(sys.A, sys.B, h, tab)
+            Phi, gammas = cache[key]
+            for j in range(substeps):
+                tj = tk + j * h
+                xn = Phi @ x
+                for c, G in gammas:
+                    xn = xn + G @ np.array([s(tj + c * h) for s in sigs]).reshape(-1)
+                x = xn
+    return Y

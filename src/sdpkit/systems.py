@@ -1,0 +1,494 @@
+"""Continuous LTI systems: transfer function, zeros-poles-gain and state space.
+
+One class, :class:`LTISystem`, holds every continuous system. Its canonical form is a
+real state-space realization; SISO systems also keep their zeros, poles and gain, which
+are computed once from what the user gave (the roots of the given polynomials, or the
+given zeros and poles) and never recomputed through polynomial coefficients. The
+state-space realization of a transfer function is built from the zeros and poles as a
+cascade of real first- and second-order sections and then balanced, which stays
+accurate for orders of 20 and more where the companion form of the polynomials does not
+(compare scipy issue #5912, python-control issue #1241).
+
+Conventions: coefficients in descending powers of s unless ``ascending=True`` (the
+report's dialog order); frequencies in rad/s.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["LTISystem", "tf", "zpk", "ss", "as_system"]
+
+
+def _as_real_vector(x: Any, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be a sequence of real numbers, got {x!r}") from None
+    if a.ndim == 0:
+        a = a.reshape(1)
+    if a.ndim != 1:
+        raise ValueError(f"{what} must be one-dimensional, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} contains non-finite values (inf or nan): {a.tolist()}")
+    return a
+
+
+def _as_complex_vector(x: Any, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=complex)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be a sequence of numbers, got {x!r}") from None
+    if a.ndim == 0:
+        a = a.reshape(1)
+    if a.ndim != 1:
+        raise ValueError(f"{what} must be one-dimensional, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} contains non-finite values (inf or nan)")
+    return a
+
+
+def _as_matrix(x: Any, what: str, shape: tuple[int | None, int | None]) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be a real matrix, got {x!r}") from None
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    elif a.ndim == 1:
+        # a vector: a row for C, a column for B; decided by the expected shape
+        if shape[1] == 1 or (shape[0] is not None and shape[0] == a.size and shape[1] is None):
+            a = a.reshape(-1, 1)
+        else:
+            a = a.reshape(1, -1)
+    if a.ndim != 2:
+        raise ValueError(f"{what} must be two-dimensional, got shape {a.shape}")
+    for i, n in enumerate(shape):
+        if n is not None and a.shape[i] != n:
+            raise ValueError(f"{what} has shape {a.shape}, expected {'rows' if i == 0 else 'columns'} = {n}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} contains non-finite values (inf or nan)")
+    return a
+
+
+def pair_conjugates(r: np.ndarray, what: str = "roots", tol: float = 1e-8) -> np.ndarray:
+    """Return roots of a real polynomial with exact conjugate symmetry.
+
+    Real roots come first (sorted), then complex pairs as (a+jb, a-jb) with b > 0.
+    Raises ValueError if the roots do not come in conjugate pairs.
+    """
+    r = np.asarray(r, dtype=complex)
+    scale = np.maximum(1.0, np.abs(r))
+    is_real = np.abs(r.imag) <= tol * scale
+    reals = np.sort(r[is_real].real)
+    cplx = list(r[~is_real])
+    pos = sorted([c for c in cplx if c.imag > 0], key=lambda c: (c.real, c.imag))
+    neg = [c for c in cplx if c.imag < 0]
+    if len(pos) != len(neg):
+        raise ValueError(f"{what} must come in complex-conjugate pairs for a real system")
+    out = [complex(x) for x in reals]
+    for c in pos:
+        j = int(np.argmin([abs(c.conjugate() - d) for d in neg]))
+        d = neg.pop(j)
+        if abs(c.conjugate() - d) > 1e-6 * max(1.0, abs(c)):
+            raise ValueError(f"{what} must come in complex-conjugate pairs for a real system")
+        m = 0.5 * (c + d.conjugate())
+        out.extend([m, m.conjugate()])
+    return np.array(out, dtype=complex)
+
+
+def _factor_groups(r: np.ndarray) -> list[np.ndarray]:
+    """Real factors of degree <= 2 (descending, monic) of a conjugate-paired root set.
+
+    Complex pairs give quadratics; real roots are paired two by two into quadratics,
+    a last odd real root gives a linear factor.
+    """
+    quad, lin = [], []
+    reals = [x.real for x in r if x.imag == 0]
+    for x in r:
+        if x.imag > 0:
+            quad.append(np.array([1.0, -2 * x.real, x.real**2 + x.imag**2]))
+    for i in range(0, len(reals) - 1, 2):
+        quad.append(np.array([1.0, -(reals[i] + reals[i + 1]), reals[i] * reals[i + 1]]))
+    if len(reals) % 2:
+        lin.append(np.array([1.0, -reals[-1]]))
+    return quad + lin
+
+
+def zpk_to_ss(zeros: np.ndarray, poles: np.ndarray, gain: float):
+    """Real state-space realization of a proper SISO zpk, as a cascade of real sections.
+
+    Each section has at most two poles and two zeros, realized in observable canonical
+    form; sections are connected in series and the result is balanced. No polynomial of
+    degree above two is ever formed.
+    """
+    zeros = pair_conjugates(zeros, "zeros")
+    poles = pair_conjugates(poles, "poles")
+    n = len(poles)
+    if len(zeros) > n:
+        raise ValueError("improper system: more zeros than poles")
+    pg = _factor_groups(poles)
+    zg = _factor_groups(zeros)
+    zq = [g for g in zg if len(g) == 3]
+    zl = [g for g in zg if len(g) == 2]
+    secs = []
+    for p in pg:
+        if len(p) == 3 and zq:
+            secs.append([zq.pop(), p])
+        else:
+            secs.append([np.array([1.0]), p])
+    for zf in zl:  # at most one linear zero factor; put it where the degree allows
+        for sec in secs:
+            if len(sec[0]) - 1 + 1 <= len(sec[1]) - 1:
+                sec[0] = np.convolve(sec[0], zf)
+                break
+        else:  # pragma: no cover - impossible for a proper system
+            raise ValueError("improper system: more zeros than poles")
+
+    A = np.zeros((0, 0))
+    B = np.zeros((0, 1))
+    C = np.zeros((1, 0))
+    D = np.array([[float(gain)]])
+    for num, den in secs:
+        a, b, c, d = _tf2ss_small(num, den)
+        # series: previous system output feeds this section
+        na = A.shape[0]
+        A = np.block([[A, np.zeros((na, a.shape[0]))], [b @ C, a]])
+        B = np.vstack([B, b @ D])
+        C = np.hstack([d @ C, c])
+        D = d @ D
+    if n:
+        # balance for conditioning (diagonal similarity, exact in floating point)
+        _, (sca, _) = sla.matrix_balance(A, permute=False, separate=True)
+        A = A * sca[None, :] / sca[:, None]
+        B = B / sca[:, None]
+        C = C * sca[None, :]
+    return A, B, C, D
+
+
+def _tf2ss_small(num: np.ndarray, den: np.ndarray):
+    """Observable canonical form of a monic real section of degree <= 2."""
+    n = len(den) - 1
+    num = np.concatenate([np.zeros(n + 1 - len(num)), num])
+    d = num[0]
+    r = num[1:] - d * den[1:]
+    A = np.zeros((n, n))
+    A[:, 0] = -den[1:]
+    if n > 1:
+        A[: n - 1, 1:] = np.eye(n - 1)
+    B = r.reshape(n, 1)
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    return A, B, C, np.array([[d]])
+
+
+@dataclass(frozen=True, eq=False)
+class LTISystem:
+    """A continuous linear time-invariant system.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        A real state-space realization (read-only arrays).
+    zeros, poles : ndarray or None
+        Finite zeros and poles of a SISO system (conjugate pairs exact); None for MIMO.
+    gain : float or None
+        The zpk gain k of ``k prod(s - z) / prod(s - p)`` for SISO systems.
+    name : str
+        A label used in tables and plots.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    zeros: np.ndarray | None = None
+    poles: np.ndarray | None = None
+    gain: float | None = None
+    name: str = ""
+    source_tf: tuple | None = None
+
+    def __post_init__(self) -> None:
+        for k in ("A", "B", "C", "D", "zeros", "poles"):
+            v = getattr(self, k)
+            if v is not None:
+                v = np.array(v)
+                v.setflags(write=False)
+                object.__setattr__(self, k, v)
+
+    # ---- shape ------------------------------------------------------------------
+    @property
+    def order(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def is_siso(self) -> bool:
+        return self.n_inputs == 1 and self.n_outputs == 1
+
+    def _require_siso(self, what: str) -> None:
+        if not self.is_siso:
+            raise ValueError(f"{what} needs a SISO system; this one has {self.n_inputs} inputs and {self.n_outputs} outputs")
+
+    # ---- views ------------------------------------------------------------------
+    @property
+    def num(self) -> np.ndarray:
+        """Numerator coefficients in descending powers of s (from the zeros; a view only)."""
+        self._require_siso("num")
+        return self.gain * np.real(np.poly(self.zeros)) if len(self.zeros) else np.array([self.gain])
+
+    @property
+    def den(self) -> np.ndarray:
+        """Monic denominator coefficients in descending powers of s (a view only)."""
+        self._require_siso("den")
+        return np.real(np.poly(self.poles)) if len(self.poles) else np.array([1.0])
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A (the poles, also for MIMO systems)."""
+        if self.poles is not None:
+            return np.array(self.poles)
+        return np.linalg.eigvals(self.A)
+
+    @property
+    def stable(self) -> bool:
+        """True if every pole has a negative real part."""
+        return bool(np.all(self.eigenvalues.real < 0))
+
+    @property
+    def integrators(self) -> int:
+        """Number of poles at s = 0 (SISO)."""
+        ev = self.eigenvalues
+        return int(np.sum(np.abs(ev) <= 1e-12 * max(1.0, float(np.max(np.abs(ev), initial=0.0)))))
+
+    def dc_gain(self) -> np.ndarray | float:
+        """Steady-state gain H(0); inf where a pole sits at s = 0."""
+        if self.is_siso:
+            p = self.poles
+            z = self.zeros
+            if np.any(np.abs(p) <= 1e-14):
+                if np.sum(np.abs(z) <= 1e-14) >= np.sum(np.abs(p) <= 1e-14):
+                    pass
+                else:
+                    return float("inf")
+            val = self.freqresp(np.array([0.0]))[0]
+            return float(val.real)
+        try:
+            return self.D - self.C @ np.linalg.solve(self.A, self.B)
+        except np.linalg.LinAlgError:
+            return np.full((self.n_outputs, self.n_inputs), np.inf)
+
+    def freqresp(self, w: Any) -> np.ndarray:
+        """Frequency response H(jw) at frequencies ``w`` (rad/s).
+
+        SISO: a complex vector, evaluated from zeros, poles and gain. MIMO: an array of
+        shape (len(w), n_outputs, n_inputs) from the state space.
+        """
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        s = 1j * w
+        if self.is_siso:
+            return _zpk_eval(self.zeros, self.poles, self.gain, s)
+        n = self.order
+        out = np.empty((len(w), self.n_outputs, self.n_inputs), dtype=complex)
+        for i, si in enumerate(s):
+            out[i] = self.C @ np.linalg.solve(si * np.eye(n) - self.A, self.B) + self.D
+        return out
+
+    def to_scipy(self):
+        """The system as a ``scipy.signal`` LTI object (ZerosPolesGain for SISO)."""
+        import scipy.signal as sig
+
+        if self.is_siso:
+            return sig.ZerosPolesGain(np.array(self.zeros), np.array(self.poles), self.gain)
+        return sig.StateSpace(self.A, self.B, self.C, self.D)
+
+    def to_control(self):
+        """The system as a python-control object (``control.StateSpace``; ``TransferFunction`` for SISO)."""
+        try:
+            import control
+        except ImportError:  # pragma: no cover
+            raise ImportError("python-control is not installed: pip install control") from None
+        if self.is_siso:
+            return control.tf(self.num, self.den)
+        return control.ss(self.A, self.B, self.C, self.D)
+
+    def __repr__(self) -> str:
+        lab = f" {self.name!r}" if self.name else ""
+        if self.is_siso:
+            return f"<LTISystem{lab} order={self.order} zeros={len(self.zeros)} poles={len(self.poles)} gain={self.gain:.6g}>"
+        return f"<LTISystem{lab} order={self.order} inputs={self.n_inputs} outputs={self.n_outputs}>"
+
+
+def _zpk_eval(z: np.ndarray, p: np.ndarray, k: float, s: np.ndarray) -> np.ndarray:
+    s = np.asarray(s, dtype=complex)
+    num = np.ones_like(s)
+    for zi in z:
+        num = num * (s - zi)
+    den = np.ones_like(s)
+    for pi in p:
+        den = den * (s - pi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return k * num / den
+
+
+def tf(num: Sequence[float], den: Sequence[float], *, ascending: bool = False, name: str | None = None) -> LTISystem:
+    """A SISO transfer function ``num(s)/den(s)``.
+
+    Coefficients are in descending powers of s, or ascending with ``ascending=True`` (the
+    report's dialog order). Leading zeros of the numerator are dropped; the leading
+    (highest-power) denominator coefficient must be nonzero. The system must be proper.
+    """
+    n = _as_real_vector(num, "numerator")
+    d = _as_real_vector(den, "denominator")
+    if n.size == 0:
+        raise ValueError("numerator is empty; give at least one coefficient")
+    if d.size == 0:
+        raise ValueError("denominator is empty; give at least one coefficient")
+    if ascending:
+        n, d = n[::-1], d[::-1]
+    if d[0] == 0:
+        which = "last (highest power, ascending order)" if ascending else "first (highest power)"
+        raise ValueError(
+            f"the {which} denominator coefficient is zero; drop it to state the true order"
+        )
+    nz = np.flatnonzero(n)
+    if nz.size == 0:
+        raise ValueError("numerator is identically zero")
+    n = n[nz[0]:]
+    if len(n) > len(d):
+        raise ValueError(
+            f"improper transfer function: numerator degree {len(n) - 1} exceeds denominator degree {len(d) - 1}"
+        )
+    k = n[0] / d[0]
+    zeros = np.roots(n) if len(n) > 1 else np.zeros(0, complex)
+    poles = np.roots(d) if len(d) > 1 else np.zeros(0, complex)
+    sys = zpk(zeros, poles, k, name=name)
+    n.setflags(write=False)
+    d.setflags(write=False)
+    object.__setattr__(sys, "source_tf", (n, d))
+    return sys
+
+
+def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float, *, name: str | None = None) -> LTISystem:
+    """A SISO system ``gain * prod(s - zeros) / prod(s - poles)``."""
+    z = _as_complex_vector(zeros, "zeros") if len(np.atleast_1d(zeros)) else np.zeros(0, complex)
+    p = _as_complex_vector(poles, "poles") if len(np.atleast_1d(poles)) else np.zeros(0, complex)
+    try:
+        k = float(gain)
+    except (TypeError, ValueError):
+        raise TypeError(f"gain must be a real number, got {gain!r}") from None
+    if not np.isfinite(k):
+        raise ValueError("gain must be finite")
+    if k == 0:
+        raise ValueError("gain is zero: the system is identically zero")
+    if len(z) > len(p):
+        raise ValueError(f"improper system: {len(z)} zeros but only {len(p)} poles")
+    z = pair_conjugates(z, "zeros")
+    p = pair_conjugates(p, "poles")
+    A, B, C, D = zpk_to_ss(z, p, k)
+    sys = LTISystem(A, B, C, D, zeros=z, poles=p, gain=k, name=name or "")
+    if np.any(p.real > 0):
+        warnings.warn(
+            "the continuous system is unstable (a pole has a positive real part): error indices will grow without bound",
+            stacklevel=2,
+        )
+    return sys
+
+
+def _siso_zpk_from_ss(A, B, C, D):
+    """Zeros (Rosenbrock pencil), poles (eigenvalues) and gain of a SISO state space."""
+    n = A.shape[0]
+    poles = np.linalg.eigvals(A) if n else np.zeros(0, complex)
+    if n:
+        M = np.block([[A, B], [C, D]])
+        N = np.zeros_like(M)
+        N[:n, :n] = np.eye(n)
+        ev = sla.eigvals(M, N)
+        zeros = ev[np.isfinite(ev)]
+        zeros = zeros[np.abs(zeros) < 1e10]
+    else:
+        zeros = np.zeros(0, complex)
+    # gain from a point away from roots
+    roots = np.concatenate([poles, zeros])
+    rmax = float(np.max(np.abs(roots), initial=1.0))
+    s0 = 1j * (2.0 * rmax + 1.0) + 0.5 * rmax
+    h = (C @ np.linalg.solve(s0 * np.eye(n) - A, B) + D)[0, 0] if n else D[0, 0]
+    k = h / _zpk_eval(zeros, poles, 1.0, np.array([s0]))[0]
+    return zeros, poles, float(k.real)
+
+
+def ss(A: Any, B: Any, C: Any, D: Any = None, *, name: str | None = None) -> LTISystem:
+    """A state-space system ``x' = A x + B u, y = C x + D u`` (MIMO allowed)."""
+    A = _as_matrix(A, "A", (None, None))
+    n = A.shape[0]
+    if A.shape[1] != n:
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    B = _as_matrix(B, "B", (n, None))
+    C = _as_matrix(C, "C", (None, n))
+    m, p = B.shape[1], C.shape[0]
+    D = np.zeros((p, m)) if D is None else _as_matrix(D, "D", (p, m))
+    if p == 1 and m == 1:
+        z, pl, k = _siso_zpk_from_ss(A, B, C, D)
+        if k == 0 or not np.isfinite(k):
+            z, pl, k = np.zeros(0, complex), np.linalg.eigvals(A), 0.0
+        else:
+            z = pair_conjugates(z, "zeros")
+            pl = pair_conjugates(pl, "poles")
+        sys = LTISystem(A, B, C, D, zeros=z, poles=pl, gain=k, name=name or "")
+    else:
+        sys = LTISystem(A, B, C, D, name=name or "")
+    if np.any(np.linalg.eigvals(A).real > 0):
+        warnings.warn(
+            "the continuous system is unstable (an eigenvalue has a positive real part): error indices will grow without bound",
+            stacklevel=2,
+        )
+    return sys
+
+
+def as_system(obj: Any) -> LTISystem:
+    """Convert an :class:`LTISystem`, a scipy.signal LTI object, a python-control
+    system or a ``(num, den)`` tuple into an :class:`LTISystem`."""
+    if isinstance(obj, LTISystem):
+        return obj
+    mod = type(obj).__module__ or ""
+    if mod.startswith("scipy.signal"):
+        import scipy.signal as sig
+
+        if getattr(obj, "dt", None) is not None:
+            raise TypeError("expected a continuous scipy.signal system, got a discrete one (dt is set)")
+        if isinstance(obj, sig.TransferFunction):
+            return tf(obj.num, obj.den)
+        if isinstance(obj, sig.ZerosPolesGain):
+            return zpk(obj.zeros, obj.poles, obj.gain)
+        if isinstance(obj, sig.StateSpace):
+            return ss(obj.A, obj.B, obj.C, obj.D)
+    if mod.startswith("control"):
+        dt = getattr(obj, "dt", 0)
+        if dt not in (0, None):
+            raise TypeError(f"expected a continuous python-control system (dt = 0), got dt = {dt!r}")
+        cls = type(obj).__name__
+        if cls == "TransferFunction":
+            if obj.ninputs != 1 or obj.noutputs != 1:
+                raise ValueError("MIMO python-control transfer functions: convert to state space first (control.ss)")
+            return tf(np.squeeze(obj.num[0][0]), np.squeeze(obj.den[0][0]))
+        if cls == "StateSpace":
+            return ss(obj.A, obj.B, obj.C, obj.D)
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return tf(obj[0], obj[1])
+    raise TypeError(
+        f"cannot make a continuous system from {type(obj).__name__}; give sdpkit.tf/zpk/ss, "
+        "a scipy.signal lti object, a python-control system or a (num, den) tuple"
+    )
