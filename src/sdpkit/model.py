@@ -78,6 +78,25 @@ def _siso_zpk(A, B, C, D):
     return zeros, poles, float(k.real)
 
 
+def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
+    """Second-order sections of ``gain prod(z - zeros) / prod(z - poles)``.
+
+    scipy's ``zpk2sos`` pads missing zeros with zeros at the origin, which turns
+    ``H(z)`` into ``z^r H(z)`` (r = poles - zeros, a time advance of r samples). Here
+    the r factors of z are taken back out: each is a trailing zero coefficient of a
+    section numerator, shifted into a delay (``[b0, b1, 0] -> [0, b0, b1]``).
+    """
+    r = len(poles) - len(zeros)
+    sos = sig.zpk2sos(zeros, poles, gain)
+    for i in range(sos.shape[0] - 1, -1, -1):
+        while r > 0 and sos[i, 2] == 0.0 and np.any(sos[i, :3] != 0.0):
+            sos[i, :3] = [0.0, sos[i, 0], sos[i, 1]]
+            r -= 1
+    if r:  # pragma: no cover - zpk2sos always provides the trailing zeros
+        raise ValueError("could not form second-order sections for this model")
+    return sos
+
+
 @dataclass(frozen=True, eq=False)
 class DiscreteModel:
     """A discrete-time simulation model of a continuous system at sampling period ``T``.
@@ -186,7 +205,7 @@ class DiscreteModel:
         self._need_zpk("sos")
         if len(self.poles) == 0:
             return np.array([[self.gain, 0, 0, 1, 0, 0]], dtype=float)
-        return sig.zpk2sos(np.array(self.zeros), np.array(self.poles), self.gain)
+        return zpk_to_sos(np.array(self.zeros), np.array(self.poles), self.gain)
 
     def dc_gain(self) -> float:
         """H(z = 1): inf where a pole sits at z = 1."""

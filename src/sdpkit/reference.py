@@ -110,15 +110,20 @@ def _augmented(system: LTISystem, sigs: list[Signal]):
 
 
 def _exact_uniform(M, Cz, z0, T, N):
-    Phi = sla.expm(M * T)
-    Z = np.empty((N, len(z0)))
-    z = z0.copy()
-    for k in range(N):
-        if k % ANCHOR == 0 and k:
-            z = sla.expm(M * (k * T)) @ z0
-        Z[k] = z
-        z = Phi @ z
-    return Z @ Cz.T
+    from .kernels import ss_filter
+
+    Phi = np.ascontiguousarray(sla.expm(M * T))
+    q = len(z0)
+    Y = np.empty((N, Cz.shape[0]))
+    B0 = np.zeros((q, 1))
+    D0 = np.zeros((Cz.shape[0], 1))
+    Cz = np.ascontiguousarray(Cz)
+    for start in range(0, N, ANCHOR):
+        stop = min(start + ANCHOR, N)
+        z = z0 if start == 0 else sla.expm(M * (start * T)) @ z0
+        y, _, _ = ss_filter(Phi, B0, Cz, D0, np.zeros((stop - start, 1)), np.ascontiguousarray(z, dtype=float))
+        Y[start:stop] = y
+    return Y
 
 
 def _exact_grid(M, Cz, z0, t):

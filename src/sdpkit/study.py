@@ -5,7 +5,8 @@ reference once per (period, input) and simulates every combination with the comp
 kernels. The result is a tidy table (one :class:`SweepRecord` per measurement) with the
 fitted order of accuracy per method, input and index: the slope of log(error) against
 log(T) by least squares, divided by 2 for the squared indices (``mse``, ``ise``) so it
-reads as the order of the error itself.
+reads as the order of the error itself. Periods where the model is unstable are left
+out of the fit.
 """
 
 from __future__ import annotations
@@ -135,6 +136,17 @@ class SweepResult:
                 out[pos[r.method], per[r.T]] = r.value
         return out
 
+    def stable_table(self, input: str | None = None) -> np.ndarray:
+        """Whether each (method, period) model was stable and did not diverge."""
+        input = input or self.input_labels[0]
+        out = np.zeros((len(self.methods), len(self.periods)), dtype=bool)
+        pos = {m.label: i for i, m in enumerate(self.methods)}
+        per = {T: j for j, T in enumerate(self.periods)}
+        for r in self.records:
+            if r.input == input:
+                out[pos[r.method], per[r.T]] = r.stable
+        return out
+
     def order(self, method: str, input: str | None = None, index: str | None = None) -> float:
         input = input or self.input_labels[0]
         index = index or self.indices[0]
@@ -250,7 +262,8 @@ def sweep(
     for spec in specs:
         for s in sigs:
             for i in idx:
-                vals = np.array([r.value for r in records if r.method == spec.label and r.input == s.label and r.index == i])
+                vals = np.array([r.value if r.stable else np.inf for r in records
+                                 if r.method == spec.label and r.input == s.label and r.index == i])
                 o, sl, npts = _fit_order(Tarr, vals, i)
                 orders.append(OrderFit(spec.label, s.label, i, o, sl, npts))
     return SweepResult(sys, tuple(specs), tuple(Ts), tuple(sigs), tuple(idx), t_final, tuple(records), tuple(orders))

@@ -149,20 +149,17 @@ def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
         sh = 53 - t
         rem = a & ((int64(1) << sh) - 1)
         if d == 0 or rem != 0:
-            half = int64(1) << (sh - 1)
-            up = False
+            # branch-free within a mode: add an increment, drop the low bits
             if mode == NEAREST:
-                if rem > half:
-                    up = True
-                elif rem == half:
-                    up = d > 0 or (d == 0 and ((a >> sh) & 1) == 1)
-            elif mode == UP:
-                up = rem != 0 and not neg
-            elif mode == DOWN:
-                up = rem != 0 and neg
+                adj = int64(d > 0) | (int64(d == 0) & ((a >> sh) & 1))
+                inc = (int64(1) << (sh - 1)) - 1 + adj
             elif mode == STOCHASTIC:
-                up = r63 < (((rem << 2) + 2 * d) << (61 - sh))
-            a2 = (((a >> sh) + (1 if up else 0)) << sh) + (int64(shift) << 52)
+                inc = int64(r63 < (((rem << 2) + 2 * d) << (61 - sh))) << sh
+            elif mode == ZERO:
+                inc = int64(0)
+            else:
+                inc = ((int64(1) << sh) - 1) * int64((mode == UP) != neg)
+            a2 = (((a + inc) >> sh) << sh) + (int64(shift) << 52)
             if (a2 >> 52) - 1023 > emax:
                 return _overflow(neg, t, emax, sat, mode)
             if neg:
@@ -235,11 +232,8 @@ def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
 
 @njit(cache=True, inline="always")
 def _direction(s, tail):
-    if tail == 0.0:
-        return 0
-    if (tail > 0.0) == (s > 0.0):
-        return 1
-    return -1
+    """+1 if the tail increases |s|, -1 if it decreases it, 0 if it is zero (branch-free)."""
+    return (int64(tail > 0.0) - int64(tail < 0.0)) * (int64(s > 0.0) - int64(s < 0.0))
 
 
 @njit(cache=True)
@@ -251,16 +245,22 @@ def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
 
 
 @njit(cache=True, inline="always")
-def _two_prod(a, b):
-    p = a * b
+def _two_prod_err(a, b, p):
+    """The exact error ``a*b - p`` of ``p = RN(a*b)`` (Dekker; no FMA), when neither
+    the split overflows nor the error underflows (the callers make sure)."""
     c = _SPLIT * a
     ah = c - (c - a)
     al = a - ah
     c = _SPLIT * b
     bh = c - (c - b)
     bl = b - bh
-    err = ((ah * bh - p) + ah * bl + al * bh) + al * bl
-    return p, err
+    return ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+@njit(cache=True, inline="always")
+def _two_prod(a, b):
+    p = a * b
+    return p, _two_prod_err(a, b, p)
 
 
 @njit(cache=True)
@@ -300,8 +300,15 @@ def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
 @njit(cache=True)
 def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a * b``."""
+    p = a * b
+    ap = abs(p)
+    if ap > 1e-290 and ap < 1e300 and abs(a) < 1e290 and abs(b) < 1e290:
+        # TwoProd is exact here: no overflow in the split, no underflow in the error
+        err = _two_prod_err(a, b, p)
+        return round_core(p, _direction(p, err), 0, t, emin, emax, sub, sat, mode, r63)
     if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
-        return a * b
+        return p
+    # extreme magnitudes: scale both operands to [0.5, 1) and carry the exponent
     ma, ea = math.frexp(a)
     mb, eb = math.frexp(b)
     p, err = _two_prod(ma, mb)
@@ -348,13 +355,49 @@ def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
 
 
 @njit(cache=True)
-def round_array(x, out, t, emin, emax, sub, sat, mode, rnd):
-    """``out[i] = round(x[i])``; ``rnd`` holds one 63-bit random integer per element
-    (stochastic mode) or is a length-1 dummy."""
-    stoch = mode == STOCHASTIC
-    for i in range(x.size):
-        r = rnd[i] if stoch else int64(0)
-        out[i] = round_scalar(x[i], t, emin, emax, sub, sat, mode, r)
+def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
+    """``ob[i] = bits(round(x[i]))`` on the int64 views of float64 arrays.
+
+    ``rnd`` holds one 63-bit random integer per element (stochastic mode) or is a
+    length-1 dummy. Inputs whose binade is normal in the format are rounded in place on
+    their bit pattern (the carry into the exponent field is the binade change); all
+    others go through :func:`round_core`.
+    """
+    sh = 53 - t
+    mask = (int64(1) << sh) - 1
+    keep = ~mask
+    half_m1 = mask >> 1
+    lo = emin + 1023
+    hi = emax + 1023
+    sign = np.int64(-9223372036854775807 - 1)
+    for i in range(xb.size):
+        u = xb[i]
+        a = u & _ABS
+        ef = a >> 52
+        if ef >= lo and ef <= hi:
+            if sh == 0:
+                ob[i] = u
+                continue
+            neg = u < 0
+            if mode == NEAREST:
+                a2 = (a + half_m1 + ((a >> sh) & 1)) & keep
+            elif mode == ZERO:
+                a2 = a & keep
+            elif mode == UP:
+                a2 = a & keep if neg else (a + mask) & keep
+            elif mode == DOWN:
+                a2 = (a + mask) & keep if neg else a & keep
+            else:
+                a2 = (a + (rnd[i] >> (63 - sh))) & keep
+            if (a2 >> 52) > hi:
+                ob[i] = _bits(_overflow(neg, t, emax, sat, mode))
+            else:
+                ob[i] = (u & sign) | a2
+        elif ef == 2047 or a == 0:
+            ob[i] = u
+        else:
+            r = rnd[i] if mode == STOCHASTIC else int64(0)
+            ob[i] = _bits(round_core(_from_bits(u), 0, 0, t, emin, emax, sub, sat, mode, r))
 
 
 @njit(cache=True)

@@ -1,0 +1,347 @@
+"""Optimizers for the designs, behind one interface.
+
+:func:`minimize` takes ``fun(x) -> (f, g)`` (value and analytic gradient), a start and
+box bounds, and returns an :class:`OptimizeResult` with the iteration history. Methods:
+
+- ``"dfp"``: the report's optimizer, Fletcher-Powell (Davidon-Fletcher-Powell, 1963):
+  a quasi-Newton method whose inverse-Hessian estimate is updated by
+  ``H += s s'/(s'y) - H y y' H/(y' H y)``, here with a line search satisfying the strong
+  Wolfe conditions (Nocedal and Wright, Numerical Optimization, 2nd ed., algorithms
+  3.5 and 3.6, cubic interpolation), the initial matrix scaled by ``s'y/y'y`` after the
+  first step (Shanno and Phua), and a restart along the steepest descent when the
+  direction stops being a descent direction. Box bounds are handled by Box's
+  transformation ``x = c + h sin(u)`` (M. J. Box, 1966), which makes the problem
+  unconstrained and reaches a bound exactly; one-sided bounds use ``x = l + u^2``.
+- ``"bfgs"``: the same code with the BFGS update (for comparison).
+- ``"lbfgsb"``: scipy's L-BFGS-B with the bounds and the analytic gradient.
+- ``"slsqp"``: scipy's SLSQP with the bounds and the analytic gradient.
+
+All report the history of the objective, one value per iteration (the start included).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+__all__ = ["OptimizeResult", "minimize", "OPTIMIZERS", "dfp", "wolfe_line_search"]
+
+OPTIMIZERS = ("lbfgsb", "dfp", "bfgs", "slsqp")
+
+FunGrad = Callable[[np.ndarray], tuple[float, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """The outcome of one local optimization."""
+
+    x: np.ndarray
+    fun: float
+    nit: int
+    nfev: int
+    converged: bool
+    message: str
+    history: tuple[float, ...]
+    method: str
+    seconds: float
+
+
+def _bounds_arrays(bounds, n: int) -> tuple[np.ndarray, np.ndarray]:
+    if bounds is None:
+        return np.full(n, -np.inf), np.full(n, np.inf)
+    lo = np.array([-np.inf if b[0] is None else float(b[0]) for b in bounds], float)
+    hi = np.array([np.inf if b[1] is None else float(b[1]) for b in bounds], float)
+    if len(lo) != n:
+        raise ValueError(f"bounds has {len(lo)} entries for {n} variables")
+    if np.any(lo > hi):
+        raise ValueError("a lower bound exceeds its upper bound")
+    return lo, hi
+
+
+class _BoxTransform:
+    """x = c + h sin(u) on two-sided bounds, x = l + u^2 / u - x... on one-sided ones."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.lo, self.hi = lo, hi
+        self.two = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        self.fixed = np.isfinite(lo) & np.isfinite(hi) & (hi == lo)
+        self.low = np.isfinite(lo) & ~np.isfinite(hi)
+        self.up = ~np.isfinite(lo) & np.isfinite(hi)
+        self.c = np.where(self.two, 0.5 * (lo + hi), 0.0)
+        self.h = np.where(self.two, 0.5 * (hi - lo), 1.0)
+
+    def to_u(self, x: np.ndarray) -> np.ndarray:
+        x = np.clip(x, self.lo, self.hi)
+        u = x.copy()
+        t = self.two
+        u[t] = np.arcsin(np.clip((x[t] - self.c[t]) / self.h[t], -1.0, 1.0))
+        u[self.low] = np.sqrt(x[self.low] - self.lo[self.low])
+        u[self.up] = np.sqrt(self.hi[self.up] - x[self.up])
+        u[self.fixed] = 0.0
+        return u
+
+    def to_x(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x(u) and dx/du."""
+        x = u.copy()
+        dx = np.ones_like(u)
+        t = self.two
+        x[t] = self.c[t] + self.h[t] * np.sin(u[t])
+        dx[t] = self.h[t] * np.cos(u[t])
+        x[self.low] = self.lo[self.low] + u[self.low] ** 2
+        dx[self.low] = 2 * u[self.low]
+        x[self.up] = self.hi[self.up] - u[self.up] ** 2
+        dx[self.up] = -2 * u[self.up]
+        x[self.fixed] = self.lo[self.fixed]
+        dx[self.fixed] = 0.0
+        # exact bounds (sin may overshoot by an ulp)
+        return np.clip(x, self.lo, self.hi), dx
+
+
+def _cubicmin(a, fa, fpa, b, fb, c, fc):
+    """Minimizer of the cubic through (a, fa, fpa), (b, fb), (c, fc), or None."""
+    with np.errstate(all="ignore"):
+        C = fpa
+        db, dc = b - a, c - a
+        denom = (db * dc) ** 2 * (db - dc)
+        if denom == 0:
+            return None
+        d1 = np.array([[dc**2, -(db**2)], [-(dc**3), db**3]])
+        A, B = d1 @ np.array([fb - fa - C * db, fc - fa - C * dc]) / denom
+        if A == 0:
+            return None
+        radical = B * B - 3 * A * C
+        if radical < 0:
+            return None
+        xmin = a + (-B + math.sqrt(radical)) / (3 * A)
+    return xmin if np.isfinite(xmin) else None
+
+
+def _quadmin(a, fa, fpa, b, fb):
+    with np.errstate(all="ignore"):
+        D, C = fa, fpa
+        db = b - a
+        B = (fb - D - C * db) / (db * db)
+        if not B > 0:
+            return None
+        xmin = a - C / (2.0 * B)
+    return xmin if np.isfinite(xmin) else None
+
+
+def wolfe_line_search(phi: Callable[[float], tuple[float, float, Any]], f0: float, d0: float,
+                      alpha1: float = 1.0, c1: float = 1e-4, c2: float = 0.9,
+                      alpha_max: float = 1e10, max_iter: int = 30):
+    """A step ``alpha`` satisfying the strong Wolfe conditions along a descent direction.
+
+    ``phi(alpha) -> (f, f', extra)``; ``f0 = phi(0)``, ``d0 = phi'(0) < 0``. Returns
+    ``(alpha, f, extra, n_evaluations)`` or ``(None, f0, None, n)`` on failure.
+    Non-finite values count as "too far".
+    """
+    a_prev, f_prev, d_prev = 0.0, f0, d0
+    a = alpha1
+    n = 0
+    best = (None, f0, None)
+    for i in range(max_iter):
+        f, d, ex = phi(a)
+        n += 1
+        if not (np.isfinite(f) and np.isfinite(d)):
+            a = 0.5 * (a_prev + a) if a > a_prev else 0.5 * a
+            if a - a_prev < 1e-16 * max(1.0, a_prev):
+                break
+            continue
+        if f < best[1]:
+            best = (a, f, ex)
+        if f > f0 + c1 * a * d0 or (i > 0 and f >= f_prev):
+            r = _zoom(phi, a_prev, f_prev, d_prev, a, f, d, f0, d0, c1, c2)
+            return (*r[:3], n + r[3]) if r[0] is not None else (*best, n + r[3])
+        if abs(d) <= -c2 * d0:
+            return a, f, ex, n
+        if d >= 0:
+            r = _zoom(phi, a, f, d, a_prev, f_prev, d_prev, f0, d0, c1, c2)
+            return (*r[:3], n + r[3]) if r[0] is not None else (*best, n + r[3])
+        a_prev, f_prev, d_prev = a, f, d
+        a = min(2.0 * a, alpha_max)
+    return (*best, n)
+
+
+def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int = 30):
+    n = 0
+    a_rec, f_rec = 0.0, f0
+    best = (None, f0, None)
+    for i in range(max_iter):
+        da = a_hi - a_lo
+        lo, hi = (a_lo, a_hi) if da > 0 else (a_hi, a_lo)
+        a = None
+        if i > 0:
+            a = _cubicmin(a_lo, f_lo, d_lo, a_hi, f_hi, a_rec, f_rec)
+            if a is not None and not (lo + 0.2 * (hi - lo) < a < hi - 0.1 * (hi - lo)):
+                a = None
+        if a is None:
+            a = _quadmin(a_lo, f_lo, d_lo, a_hi, f_hi)
+            if a is not None and not (lo + 0.1 * (hi - lo) < a < hi - 0.1 * (hi - lo)):
+                a = None
+        if a is None:
+            a = a_lo + 0.5 * da
+        f, d, ex = phi(a)
+        n += 1
+        if not (np.isfinite(f) and np.isfinite(d)):
+            a_rec, f_rec = a_hi, f_hi
+            a_hi, f_hi, d_hi = a, np.inf, 0.0
+            continue
+        if f < best[1] and f <= f0 + c1 * a * d0:
+            best = (a, f, ex)
+        if f > f0 + c1 * a * d0 or f >= f_lo:
+            a_rec, f_rec = a_hi, f_hi
+            a_hi, f_hi, d_hi = a, f, d
+        else:
+            if abs(d) <= -c2 * d0:
+                return a, f, ex, n
+            if d * (a_hi - a_lo) >= 0:
+                a_rec, f_rec = a_hi, f_hi
+                a_hi, f_hi, d_hi = a_lo, f_lo, d_lo
+            else:
+                a_rec, f_rec = a_lo, f_lo
+            a_lo, f_lo, d_lo = a, f, d
+        if abs(a_hi - a_lo) <= 1e-14 * max(1.0, abs(a_lo)):
+            break
+    return (*best, n)
+
+
+def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, gtol: float = 1e-9,
+        ftol: float = 1e-13, update: str = "dfp") -> OptimizeResult:
+    """Fletcher-Powell (DFP) quasi-Newton with a strong-Wolfe line search and Box's
+    transformation for bounds; ``update="bfgs"`` swaps in the BFGS update."""
+    t0 = time.perf_counter()
+    x0 = np.asarray(x0, float)
+    n = x0.size
+    lo, hi = _bounds_arrays(bounds, n)
+    tr = _BoxTransform(lo, hi)
+    nfev = 0
+
+    def fu(u):
+        nonlocal nfev
+        x, dx = tr.to_x(u)
+        f, g = fun(x)
+        nfev += 1
+        return float(f), np.asarray(g, float) * dx, x
+
+    u = tr.to_u(x0)
+    f, g, x = fu(u)
+    history = [f]
+    if not np.isfinite(f):
+        return OptimizeResult(x, f, 0, nfev, False, "the objective is not finite at the start", tuple(history),
+                              update, time.perf_counter() - t0)
+    H = np.eye(n)
+    fresh = True
+    message, converged = "maximum number of iterations reached", False
+    small = 0
+    nit = 0
+    for nit in range(1, max_iter + 1):
+        gn = float(np.max(np.abs(g))) if n else 0.0
+        if gn <= gtol:
+            message, converged = "gradient below tolerance", True
+            nit -= 1
+            break
+        d = -H @ g
+        dg = float(g @ d)
+        if not dg < -1e-14 * np.linalg.norm(g) * np.linalg.norm(d):
+            H = np.eye(n)
+            fresh = True
+            d = -g
+            dg = float(g @ d)
+
+        def phi(a, u=u, d=d):
+            fa, ga, xa = fu(u + a * d)
+            return fa, float(ga @ d), (ga, xa)
+
+        a1 = min(1.0, 1.0 / max(gn, 1e-300)) if fresh else 1.0
+        alpha, f_new, ex, _ = wolfe_line_search(phi, f, dg, alpha1=a1)
+        if alpha is None:
+            if fresh:
+                message = "line search failed along the steepest descent"
+                converged = gn <= 1e3 * gtol
+                nit -= 1
+                break
+            H = np.eye(n)
+            fresh = True
+            continue
+        g_new, x_new = ex
+        s = alpha * d
+        y = g_new - g
+        sy = float(s @ y)
+        if sy > 1e-300:
+            if fresh:
+                H = (sy / float(y @ y)) * np.eye(n)
+            Hy = H @ y
+            if update == "bfgs":
+                rho = 1.0 / sy
+                V = np.eye(n) - rho * np.outer(s, y)
+                H = V @ H @ V.T + rho * np.outer(s, s)
+            else:
+                yHy = float(y @ Hy)
+                H = H + np.outer(s, s) / sy - (np.outer(Hy, Hy) / yHy if yHy > 0 else 0.0)
+            fresh = False
+        df = f - f_new
+        u, f, g, x = u + s, f_new, g_new, x_new
+        history.append(f)
+        if df <= ftol * max(abs(f), 1e-300):
+            small += 1
+            if small >= 3:
+                message, converged = "relative reduction of the objective below tolerance", True
+                break
+        else:
+            small = 0
+    return OptimizeResult(x, f, nit, nfev, converged, message, tuple(history), update, time.perf_counter() - t0)
+
+
+def _scipy(fun: FunGrad, x0, bounds, method: str, max_iter: int, gtol: float, ftol: float) -> OptimizeResult:
+    import scipy.optimize as so
+
+    t0 = time.perf_counter()
+    history: list[float] = []
+    cache: dict[str, Any] = {"n": 0}
+
+    def fg(x):
+        f, g = fun(x)
+        cache["n"] += 1
+        cache["x"], cache["f"] = x.copy(), float(f)
+        if not np.isfinite(f):
+            return 1e300, np.zeros_like(x)
+        return float(f), np.asarray(g, float)
+
+    def cb(intermediate_result):
+        history.append(float(intermediate_result.fun))
+
+    x0 = np.asarray(x0, float)
+    f0, _ = fg(x0)
+    history.append(f0)
+    if method == "lbfgsb":
+        res = so.minimize(fg, x0, jac=True, method="L-BFGS-B", bounds=bounds, callback=cb,
+                          options={"maxiter": max_iter, "gtol": gtol, "ftol": ftol, "maxcor": 20})
+    else:
+        res = so.minimize(fg, x0, jac=True, method="SLSQP", bounds=bounds, callback=cb,
+                          options={"maxiter": max_iter, "ftol": ftol})
+    x = np.asarray(res.x, float)
+    f = float(res.fun)
+    return OptimizeResult(x, f, int(res.nit), int(cache["n"]), bool(res.success), str(res.message), tuple(history),
+                          method, time.perf_counter() - t0)
+
+
+def minimize(fun: FunGrad, x0: Sequence[float], bounds=None, method: str = "lbfgsb", *, max_iter: int = 500,
+             gtol: float = 1e-9, ftol: float = 1e-13) -> OptimizeResult:
+    """Minimize ``fun(x) -> (f, g)`` from ``x0`` within box ``bounds`` (pairs, None = open).
+
+    ``method``: one of :data:`OPTIMIZERS`. ``gtol`` bounds the largest gradient entry at
+    convergence, ``ftol`` the relative reduction of ``f`` per iteration.
+    """
+    key = str(method).strip().lower().replace("-", "")
+    if key not in OPTIMIZERS:
+        raise ValueError(f"unknown optimizer {method!r}; valid optimizers: {', '.join(OPTIMIZERS)}")
+    if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
+        raise ValueError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
+    if key in ("dfp", "bfgs"):
+        return dfp(fun, x0, bounds, max_iter=int(max_iter), gtol=gtol, ftol=ftol, update=key)
+    return _scipy(fun, x0, bounds, key, int(max_iter), gtol, ftol)

@@ -1,0 +1,87 @@
+"""Accurate reference solutions of nonlinear models with the frame-sampled input.
+
+The reference solves ``x' = f(x, u(k))`` frame by frame with scipy's adaptive
+``solve_ivp`` (``DOP853``, an 8th-order Dormand-Prince pair, by default; ``Radau`` or
+``LSODA`` for stiff models), restarting at every frame instant so the held input's
+jumps are never stepped over. Default tolerances: ``rtol = 1e-10``, ``atol = 1e-12``
+(absolute, in each state's units). :func:`reference_check` solves again with both
+tolerances divided by ``factor`` and reports how much the solution moved; the test
+suite checks this change is far below the errors of the methods compared.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._integrators import Trajectory
+from ._inputs import Maneuver
+
+__all__ = ["reference_solution", "reference_check", "ReferenceCheck", "REFERENCE_RTOL", "REFERENCE_ATOL"]
+
+REFERENCE_RTOL = 1e-10
+REFERENCE_ATOL = 1e-12
+_SOLVERS = ("DOP853", "Radau", "LSODA", "RK45", "BDF")
+
+
+def reference_solution(
+    model,
+    maneuver=None,
+    T: float = 0.5,
+    *,
+    rtol: float = REFERENCE_RTOL,
+    atol: float = REFERENCE_ATOL,
+    solver: str = "DOP853",
+) -> Trajectory:
+    """The accurate solution at the frame instants ``k T`` with the held input samples."""
+    from scipy.integrate import solve_ivp
+
+    if solver not in _SOLVERS:
+        raise ValueError(f"unknown reference solver {solver!r}; valid: {list(_SOLVERS)}")
+    if not (0 < rtol < 1):
+        raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
+    if not atol > 0:
+        raise ValueError(f"atol must be > 0, got {atol!r}")
+    man = maneuver if isinstance(maneuver, Maneuver) else model.maneuver(maneuver)
+    t, U = man.sample(T, model.inputs, model.nominal_inputs)
+    P = np.ascontiguousarray(model.parameter_vector)
+    ev = model.kernels.k_eval
+    X = np.empty((t.size, model.n_states))
+    X[0] = model.initial
+    x = np.array(model.initial, dtype=float)
+    nfev = 0
+    for k in range(t.size - 1):
+        uk = np.ascontiguousarray(U[k])
+
+        def fun(_t, y, uk=uk):
+            return ev(y, uk, P)
+
+        sol = solve_ivp(fun, (t[k], t[k + 1]), x, method=solver, rtol=rtol, atol=atol)
+        if not sol.success:
+            raise ValueError(f"reference solution failed at t = {t[k]:g} s: {sol.message}")
+        nfev += sol.nfev
+        x = sol.y[:, -1]
+        X[k + 1] = x
+    return Trajectory(t, X, U, model.states, f"reference ({solver}, rtol={rtol:g}, atol={atol:g})", float(T),
+                      True, t.size - 1, "", nfev)
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceCheck:
+    """How much the reference moves when its tolerances are tightened by ``factor``."""
+
+    max_change: np.ndarray  # per state, over all frames
+    factor: float
+    rtol: float
+    atol: float
+
+
+def reference_check(model, maneuver=None, T: float = 0.5, *, rtol: float = REFERENCE_RTOL,
+                    atol: float = REFERENCE_ATOL, factor: float = 10.0, solver: str = "DOP853") -> ReferenceCheck:
+    """Solve at ``(rtol, atol)`` and at ``(rtol, atol) / factor``; the largest change per state."""
+    if not factor > 1:
+        raise ValueError(f"factor must be > 1, got {factor!r}")
+    a = reference_solution(model, maneuver, T, rtol=rtol, atol=atol, solver=solver)
+    b = reference_solution(model, maneuver, T, rtol=rtol / factor, atol=atol / factor, solver=solver)
+    return ReferenceCheck(np.max(np.abs(a.X - b.X), axis=0), float(factor), rtol, atol)

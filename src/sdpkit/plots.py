@@ -1,0 +1,152 @@
+"""Figures for the LTI workbench (matplotlib). Computation never lives here: every
+function takes results computed by the library and returns a ``matplotlib.figure.Figure``
+(built without pyplot's global state, so nothing is shown or kept unless you ask).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .model import DiscreteModel, DiscreteResponse
+from .reference import Response
+from .study import SweepResult
+from .systems import LTISystem
+
+__all__ = ["plot_responses", "plot_error_vs_period", "plot_bode", "plot_pzmap", "plot_periods"]
+
+
+def _fig(w=7.5, h=4.5, rows=1):
+    fig = Figure(figsize=(w, h * (1 if rows == 1 else 0.75 * rows)), layout="constrained")
+    return fig
+
+
+def plot_responses(reference: Response, responses: Sequence[DiscreteResponse], title: str = "") -> Figure:
+    """Responses of several discrete models (markers at the samples) against the exact one."""
+    fig = _fig(rows=2)
+    ax, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    ax.plot(reference.t, reference.y, "k-", lw=1.6, label=f"exact ({reference.method})")
+    for r in responses:
+        ax.plot(r.t, r.y, ".-", ms=3, lw=0.8, label=f"{r.method} (T = {r.T:g} s)")
+        if len(r.t) == len(reference.t):
+            ax2.plot(r.t, r.y - reference.y, ".-", ms=2, lw=0.7, label=r.method)
+    R = max(float(np.ptp(reference.y)), 1e-12)
+    lo, hi = float(np.min(reference.y)) - 0.5 * R, float(np.max(reference.y)) + 0.5 * R
+    ax.set_ylim(lo, hi)  # a diverging model leaves the frame instead of flattening the rest
+    errs = [np.nanmax(np.abs(r.y - reference.y)) for r in responses if len(r.t) == len(reference.t)]
+    errs = [e for e in errs if np.isfinite(e) and e < 2 * R]
+    if errs:
+        ax2.set_ylim(-1.1 * max(errs), 1.1 * max(errs))
+    ax.set_ylabel("output")
+    ax.set_title(title or f"response to {reference.label}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("error")
+    ax2.grid(alpha=0.3)
+    return fig
+
+
+def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteResponse], title: str = "") -> Figure:
+    """One method at several sampling periods against the exact response."""
+    fig = _fig()
+    ax = fig.subplots()
+    fine = max(references, key=lambda r: len(r.t))
+    ax.plot(fine.t, fine.y, "k-", lw=1.6, label="exact")
+    for r in responses:
+        ax.step(r.t, r.y, where="post", lw=0.9, label=f"T = {r.T:g} s")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("output")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_error_vs_period(result: SweepResult, input: str | None = None, index: str | None = None) -> Figure:
+    """Error index against sampling period on log-log axes (the report's Fig. 1-19),
+    with each method's fitted order in the legend; unstable points are left out."""
+    input = input or result.input_labels[0]
+    index = index or result.indices[0]
+    fig = _fig()
+    ax = fig.subplots()
+    Ts = np.array(result.periods)
+    tab = result.table(input, index)
+    stab = result.stable_table(input)
+    markers = "osd^v<>pPhX*"
+    unstable_shown = False
+    for i, m in enumerate(result.methods):
+        v = tab[i]
+        ok = np.isfinite(v) & (v > 0) & stab[i]
+        if not ok.any():
+            continue
+        try:
+            order = result.order(m.label, input, index)
+            lab = f"{m.label} (order {order:.2f})" if np.isfinite(order) else m.label
+        except KeyError:
+            lab = m.label
+        line, = ax.loglog(Ts[ok], v[ok], marker=markers[i % len(markers)], ms=4, lw=1, label=lab)
+        bad = ~stab[i]
+        if bad.any():
+            ymax = ax.get_ylim()[1]
+            ax.plot(Ts[bad], np.full(bad.sum(), ymax), "x", color=line.get_color(), ms=7,
+                    label=None if unstable_shown else "unstable (x, at top)")
+            unstable_shown = True
+    ax.set_xlabel("sampling period T (s)")
+    ax.set_ylabel(index.upper())
+    ax.set_title(f"{index.upper()} against T, input {input}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_bode(system: LTISystem, models: Sequence[DiscreteModel], w: Any = None, title: str = "") -> Figure:
+    """Bode magnitude and phase of discrete models against the continuous system, up to
+    each model's Nyquist frequency (marked)."""
+    if w is None:
+        Tmin = min(m.T for m in models) if models else 0.1
+        pmax = float(np.max(np.abs(system.eigenvalues), initial=1.0))
+        w = np.logspace(np.log10(min(0.01, 0.1 * pmax)), np.log10(np.pi / Tmin), 400)
+    w = np.asarray(w, float)
+    fig = _fig(rows=2)
+    ax, ax2 = fig.subplots(2, 1, sharex=True)
+    h = system.freqresp(w)
+    ax.semilogx(w, 20 * np.log10(np.abs(h)), "k-", lw=1.6, label="continuous")
+    ax2.semilogx(w, np.unwrap(np.angle(h)) * 180 / np.pi, "k-", lw=1.6)
+    for m in models:
+        ww = w[w <= np.pi / m.T]
+        hd = m.freqresp(ww)
+        line, = ax.semilogx(ww, 20 * np.log10(np.abs(hd)), lw=1, label=f"{m.method} (T = {m.T:g} s)")
+        ax2.semilogx(ww, np.unwrap(np.angle(hd)) * 180 / np.pi, lw=1, color=line.get_color())
+        ax.axvline(np.pi / m.T, color=line.get_color(), ls=":", lw=0.8)
+    ax.set_ylabel("magnitude (dB)")
+    ax.set_title(title or "frequency response")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax2.set_ylabel("phase (deg)")
+    ax2.set_xlabel("frequency (rad/s)")
+    ax2.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def plot_pzmap(models: Sequence[DiscreteModel], title: str = "") -> Figure:
+    """Poles (x) and zeros (o) of discrete models in the z-plane, with the unit circle."""
+    fig = _fig(5.5, 5.5)
+    ax = fig.subplots()
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
+    for m in models:
+        line, = ax.plot(np.real(m.poles), np.imag(m.poles), "x", ms=7, label=f"{m.method} poles")
+        if m.zeros is not None and len(m.zeros):
+            ax.plot(np.real(m.zeros), np.imag(m.zeros), "o", mfc="none", color=line.get_color(), label=f"{m.method} zeros")
+    ax.set_aspect("equal")
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.axvline(0, color="0.7", lw=0.5)
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+    ax.set_title(title or "pole-zero map")
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    return fig

@@ -1,0 +1,101 @@
+"""The sdp command and project files (run in-process through typer's runner)."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import sdpkit as sd
+from sdpkit.cli import app
+from sdpkit.project import ProjectError, run_project
+
+runner = CliRunner()
+
+
+def test_discretize_json():
+    r = runner.invoke(app, ["discretize", "--num", "1", "--den", "1 1", "--T", "0.1", "--method", "tustin", "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert set(out) >= {"method", "T", "num", "den"}
+    assert out["den"][0] == 1.0
+    m = sd.discretize(sd.tf([1], [1, 1]), 0.1, "tustin")
+    np.testing.assert_allclose(out["num"], m.num)
+
+
+def test_discretize_ascending_and_errors():
+    r = runner.invoke(app, ["discretize", "--num", "1", "--den", "1, 1", "--ascending", "--T", "0.1", "--json"])
+    assert r.exit_code == 0
+    r = runner.invoke(app, ["discretize", "--num", "1", "--den", "1 1", "--T", "0.1", "--method", "tustn"])
+    assert r.exit_code == 2 and "valid methods" in r.output
+    r = runner.invoke(app, ["discretize", "--num", "1", "--den", "1 1", "--T", "-1"])
+    assert r.exit_code == 2 and "T must be" in r.output
+    r = runner.invoke(app, ["discretize", "--num", "1 x", "--den", "1 1", "--T", "0.1"])
+    assert r.exit_code == 2 and "--num" in r.output
+
+
+def test_sweep_json():
+    r = runner.invoke(app, ["sweep", "--num", "1", "--den", "1 1", "--methods", "tustin,zoh", "--periods", "0.05,0.1",
+                            "--input", "sine", "--amplitude", "1", "--frequency", "2", "--t-final", "5", "--index", "mse", "--json"])
+    assert r.exit_code == 0, r.output
+    recs = json.loads(r.stdout)["records"]
+    assert len(recs) == 4
+    assert set(recs[0]) >= {"method", "T", "input", "index", "value", "stable"}
+
+
+def test_methods_listing():
+    r = runner.invoke(app, ["methods", "--json"])
+    assert r.exit_code == 0
+    names = [m["name"] for m in json.loads(r.stdout)]
+    assert "tustin" in names and "sage" in names
+
+
+def test_run_project_writes_report(tmp_path):
+    proj = tmp_path / "p.toml"
+    proj.write_text("""
+title = "test"
+[system]
+num = [1.0]
+den = [1.0, 1.0]
+[study]
+methods = ["tustin", "zoh", {label = "tpw", method = "tustin", prewarp = 2.0}]
+periods = [0.1, 0.2]
+inputs = [{kind = "step"}, {kind = "sine", frequency = 2.0}]
+indices = ["mse", "max"]
+t_final = 4.0
+""")
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["run", str(proj), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    for f in ("report.html", "results.csv", "results.json", "error_vs_T_0.png", "bode.png"):
+        assert (out / f).is_file()
+    data = json.loads((out / "results.json").read_text())
+    assert len(data["records"]) == 3 * 2 * 2 * 2
+    assert "<img" in (out / "report.html").read_text()
+
+
+def test_failed_run_leaves_existing_report(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_text("old report")
+    (out / "mine.txt").write_text("user file")
+    proj = tmp_path / "bad.toml"
+    proj.write_text('[system]\nnum=[1.0]\nden=[1.0,1.0]\n[study]\nmethods=["nope"]\n')
+    with pytest.raises(ProjectError, match="valid methods"):
+        run_project(proj, out)
+    assert (out / "report.html").read_text() == "old report"
+    assert (out / "mine.txt").read_text() == "user file"
+    r = runner.invoke(app, ["run", str(proj), "--out", str(out)])
+    assert r.exit_code == 2 and "valid methods" in r.output
+
+
+def test_project_errors(tmp_path):
+    p = tmp_path / "x.toml"
+    p.write_text('[systm]\nnum=[1]\n')
+    with pytest.raises(ProjectError, match="unknown top-level keys"):
+        run_project(p, tmp_path / "o")
+    p.write_text('[system]\nnum=[1]\nden=[1,1]\n[study]\nperiod=[0.1]\n')
+    with pytest.raises(ProjectError, match="unknown keys"):
+        run_project(p, tmp_path / "o")
+    with pytest.raises(ProjectError, match="does not exist"):
+        run_project(tmp_path / "missing.toml", tmp_path / "o")
