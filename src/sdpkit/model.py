@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Mapping
 
 import numpy as np
@@ -29,6 +30,10 @@ from .signals import Signal
 from .systems import LTISystem, pair_conjugates
 
 __all__ = ["DiscreteModel", "DiscreteResponse", "STABILITY_TOL"]
+
+#: long SISO simulations run as second-order sections (O(n) per sample; forming them
+#: costs about a millisecond), shorter ones on the state space directly
+SOS_MIN_SAMPLES = 20_000
 
 #: a pole with |z| <= 1 + STABILITY_TOL counts as not exponentially unstable
 STABILITY_TOL = 1e-9
@@ -199,7 +204,7 @@ class DiscreteModel:
         nm = self.gain * np.real(np.poly(self.zeros)) if len(self.zeros) else np.array([self.gain])
         return np.concatenate([np.zeros(len(self.poles) + 1 - len(nm)), nm])
 
-    @property
+    @cached_property
     def sos(self) -> np.ndarray:
         """Second-order sections ``[b0, b1, b2, 1, a1, a2]`` (scipy.signal's layout)."""
         self._need_zpk("sos")
@@ -313,7 +318,7 @@ class DiscreteModel:
                     for i in range(m):
                         Us[:, 1 + j, i] = np.interp(idx, np.arange(U.shape[0]), U[:, i])
             Y, X, bad = kernels.ss_filter_stages(self.A, Bs, self.C, self.D, Us, x0v)
-        elif self.is_siso and not states and x0 is None and self.zeros is not None:
+        elif self.is_siso and not states and x0 is None and self.zeros is not None and U.shape[0] >= SOS_MIN_SAMPLES:
             y, bad = kernels.sos_filter(np.ascontiguousarray(self.sos), np.ascontiguousarray(U[:, 0]))
             Y, X = y.reshape(-1, 1), None
         else:

@@ -8,7 +8,7 @@ with the generator::
 
 so ``y(t)`` is one matrix exponential away. On a uniform grid the transition matrix
 ``expm(M T)`` is applied step by step and the state is re-anchored with
-``expm(M t_k)`` every :data:`ANCHOR` steps, which keeps the relative error near 1e-13
+``expm(M t_k)`` every :data:`ANCHOR` steps, which keeps the relative error near 1e-12
 however long the horizon. A sampled input is treated as exactly its piecewise-linear
 interpolation and propagated interval by interval with the same augmented exponential.
 
@@ -31,7 +31,7 @@ from .systems import LTISystem, as_system
 __all__ = ["Response", "reference", "time_grid", "REFERENCE_METHODS"]
 
 #: re-anchor the propagated state with a fresh matrix exponential every ANCHOR steps
-ANCHOR = 128
+ANCHOR = 1024
 REFERENCE_METHODS = ("exact", "rk4")
 
 

@@ -125,7 +125,10 @@ def solve_linear(P: np.ndarray, r: np.ndarray, criterion: str, eq: tuple[np.ndar
     if eq is not None:
         g, val = eq
         g = np.asarray(g, float)
-        geq = np.concatenate([g @ Mr / cs, g @ V0]) if k0 else g @ Mr / cs
+        geq = np.concatenate([g @ Mr * cs, g @ V0]) if k0 else g @ Mr * cs
+        gscale = float(np.max(np.abs(geq))) or 1.0
+        geq = geq / gscale
+        val = val / gscale
     I = sp.identity(M, format="csr")
     if criterion == "minmax":
         # variables [c (k), z (k0), eta]
@@ -158,7 +161,7 @@ def solve_linear(P: np.ndarray, r: np.ndarray, criterion: str, eq: tuple[np.ndar
         res = _lp(cost, A_ub, b_ub, A_eq, b_eq, bounds)
         x = res.x
         coef, z = x[:k], x[k:k + k0]
-    theta = (Mr @ coef) * (rs / cs)
+    theta = (Mr @ coef) * (rs * cs)
     if k0:
         theta = theta + V0 @ z * rs
     it = int(getattr(res, "nit", 0) or 0)

@@ -514,18 +514,32 @@ class Cascade:
                 i += 1
         return {"A": self.gain_of(th), "a": a, "b": b, "numerator_factors": num_f, "denominator_factors": den_f}
 
-    # ---- from roots, random ----------------------------------------------------------------------
-    def from_roots(self, zeros: Sequence[complex], poles: Sequence[complex], gain: float | None = None,
-                   margin: float = 0.0) -> np.ndarray:
-        """``theta`` for the free zeros and poles given (conjugate pairs complete).
+    def canonical(self, theta: Any) -> np.ndarray:
+        """The same model with its interchangeable factors in a fixed order: numerator
+        quadratics by ``a_2`` (or ``k_2``) descending, complex pole pairs by radius
+        descending, real poles descending."""
+        th = np.array(self._check(theta), float)
+        nq = self.n_free_zeros // 2
+        if nq > 1:
+            blocks = th[: 2 * nq].reshape(nq, 2)
+            th[: 2 * nq] = blocks[np.argsort(-blocks[:, 1], kind="stable")].ravel()
+        i = self.n_free_zeros
+        npair = self.n_free_complex // 2
+        if npair > 1:
+            blocks = th[i: i + 2 * npair].reshape(npair, 2)
+            th[i: i + 2 * npair] = blocks[np.argsort(-blocks[:, 0], kind="stable")].ravel()
+        i += 2 * npair
+        nr = self.n_free_poles - self.n_free_complex
+        if nr > 1:
+            th[i: i + nr] = np.sort(th[i: i + nr])[::-1]
+        return th
 
-        ``zeros``: exactly ``n_free_zeros`` roots; ``poles``: ``n_free_complex`` complex
-        ones (in pairs) and ``n_free_poles - n_free_complex`` real ones. Values outside
-        the bounds are projected (``margin`` as in :meth:`clip`). ``gain`` is used when
-        the gain is free (default 1).
-        """
+    # ---- from roots, random ----------------------------------------------------------------------
+    def zero_params(self, zeros: Sequence[complex]) -> np.ndarray:
+        """The numerator entries of ``theta`` (the first ``n_free_zeros``) for the free
+        zeros given (``n_free_zeros`` roots, conjugate pairs complete); minimum-phase
+        coordinates are clipped to their bounds."""
         z = pair_conjugates(np.asarray(zeros, complex), "zeros") if len(zeros) else np.zeros(0, complex)
-        p = pair_conjugates(np.asarray(poles, complex), "poles") if len(poles) else np.zeros(0, complex)
         if len(z) != self.n_free_zeros:
             raise ValueError(f"expected {self.n_free_zeros} free zeros, got {len(z)}")
         zc = [c for c in z if c.imag > 0]
@@ -544,6 +558,20 @@ class Cascade:
                 th += [c1, c2]
         if self.n_free_zeros % 2:
             th.append(-zr.pop())
+        n = self.n_free_zeros
+        return np.clip(np.array(th, float), self.lower[:n], self.upper[:n])
+
+    def from_roots(self, zeros: Sequence[complex], poles: Sequence[complex], gain: float | None = None,
+                   margin: float = 0.0) -> np.ndarray:
+        """``theta`` for the free zeros and poles given (conjugate pairs complete).
+
+        ``zeros``: exactly ``n_free_zeros`` roots; ``poles``: ``n_free_complex`` complex
+        ones (in pairs) and ``n_free_poles - n_free_complex`` real ones. Values outside
+        the bounds are projected (``margin`` as in :meth:`clip`). ``gain`` is used when
+        the gain is free (default 1).
+        """
+        th = list(self.zero_params(zeros))
+        p = pair_conjugates(np.asarray(poles, complex), "poles") if len(poles) else np.zeros(0, complex)
         pc = [c for c in p if c.imag > 0]
         pr = [float(c.real) for c in p if c.imag == 0]
         if 2 * len(pc) != self.n_free_complex or len(pr) != self.n_free_poles - self.n_free_complex:
@@ -561,9 +589,10 @@ class Cascade:
         """A random ``theta``: poles uniform in their box (``margin`` kept free), zeros
         with random real or complex roots of modulus up to ``zero_radius`` (inside the unit
         circle when minimum phase)."""
-        th = rng.uniform(self.lower + margin * (self.upper - self.lower),
-                         self.upper - margin * (self.upper - self.lower)) if self.n_params else np.zeros(0)
-        th = np.where(np.isfinite(th), th, 0.0)
+        fin = np.isfinite(self.lower) & np.isfinite(self.upper)
+        span = np.where(fin, self.upper - self.lower, 0.0)
+        lo = np.where(fin, self.lower + margin * span, 0.0)
+        th = lo + (span * (1 - 2 * margin)) * rng.random(self.n_params)
         rz = min(zero_radius, 1.0 - margin) if self.min_phase else zero_radius
         i = 0
         for kind in self._kind:

@@ -71,8 +71,10 @@ class _BoxTransform:
         self.fixed = np.isfinite(lo) & np.isfinite(hi) & (hi == lo)
         self.low = np.isfinite(lo) & ~np.isfinite(hi)
         self.up = ~np.isfinite(lo) & np.isfinite(hi)
-        self.c = np.where(self.two, 0.5 * (lo + hi), 0.0)
-        self.h = np.where(self.two, 0.5 * (hi - lo), 1.0)
+        self.c = np.zeros(lo.shape)
+        self.h = np.ones(lo.shape)
+        self.c[self.two] = 0.5 * (lo[self.two] + hi[self.two])
+        self.h[self.two] = 0.5 * (hi[self.two] - lo[self.two])
 
     def to_u(self, x: np.ndarray) -> np.ndarray:
         x = np.clip(x, self.lo, self.hi)
@@ -133,7 +135,7 @@ def _quadmin(a, fa, fpa, b, fb):
 
 def wolfe_line_search(phi: Callable[[float], tuple[float, float, Any]], f0: float, d0: float,
                       alpha1: float = 1.0, c1: float = 1e-4, c2: float = 0.9,
-                      alpha_max: float = 1e10, max_iter: int = 30):
+                      alpha_max: float = 1e10, max_iter: int = 20):
     """A step ``alpha`` satisfying the strong Wolfe conditions along a descent direction.
 
     ``phi(alpha) -> (f, f', extra)``; ``f0 = phi(0)``, ``d0 = phi'(0) < 0``. Returns
@@ -167,7 +169,7 @@ def wolfe_line_search(phi: Callable[[float], tuple[float, float, Any]], f0: floa
     return (*best, n)
 
 
-def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int = 30):
+def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int = 20):
     n = 0
     a_rec, f_rec = 0.0, f0
     best = (None, f0, None)
@@ -211,7 +213,7 @@ def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int
 
 
 def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, gtol: float = 1e-9,
-        ftol: float = 1e-13, update: str = "dfp") -> OptimizeResult:
+        ftol: float = 1e-13, update: str = "dfp", c2: float | None = None) -> OptimizeResult:
     """Fletcher-Powell (DFP) quasi-Newton with a strong-Wolfe line search and Box's
     transformation for bounds; ``update="bfgs"`` swaps in the BFGS update."""
     t0 = time.perf_counter()
@@ -220,6 +222,8 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
     lo, hi = _bounds_arrays(bounds, n)
     tr = _BoxTransform(lo, hi)
     nfev = 0
+    if c2 is None:
+        c2 = 0.9 if update == "bfgs" else 0.1
 
     def fu(u):
         nonlocal nfev
@@ -237,7 +241,6 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
     H = np.eye(n)
     fresh = True
     message, converged = "maximum number of iterations reached", False
-    small = 0
     nit = 0
     for nit in range(1, max_iter + 1):
         gn = float(np.max(np.abs(g))) if n else 0.0
@@ -258,7 +261,7 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
             return fa, float(ga @ d), (ga, xa)
 
         a1 = min(1.0, 1.0 / max(gn, 1e-300)) if fresh else 1.0
-        alpha, f_new, ex, _ = wolfe_line_search(phi, f, dg, alpha1=a1)
+        alpha, f_new, ex, _ = wolfe_line_search(phi, f, dg, alpha1=a1, c2=c2)
         if alpha is None:
             if fresh:
                 message = "line search failed along the steepest descent"
@@ -287,13 +290,9 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
         df = f - f_new
         u, f, g, x = u + s, f_new, g_new, x_new
         history.append(f)
-        if df <= ftol * max(abs(f), 1e-300):
-            small += 1
-            if small >= 3:
-                message, converged = "relative reduction of the objective below tolerance", True
-                break
-        else:
-            small = 0
+        if df <= ftol * max(abs(f), abs(f + df), 1.0):
+            message, converged = "relative reduction of the objective below tolerance", True
+            break
     return OptimizeResult(x, f, nit, nfev, converged, message, tuple(history), update, time.perf_counter() - t0)
 
 
@@ -305,12 +304,11 @@ def _scipy(fun: FunGrad, x0, bounds, method: str, max_iter: int, gtol: float, ft
     cache: dict[str, Any] = {"n": 0}
 
     def fg(x):
-        f, g = fun(x)
         cache["n"] += 1
-        cache["x"], cache["f"] = x.copy(), float(f)
-        if not np.isfinite(f):
+        f, g = fun(x)
+        if not math.isfinite(f):
             return 1e300, np.zeros_like(x)
-        return float(f), np.asarray(g, float)
+        return f, g
 
     def cb(intermediate_result):
         history.append(float(intermediate_result.fun))

@@ -77,13 +77,19 @@ def _rng(rng) -> np.random.Generator:
 
 
 def dominates(a: np.ndarray, b: np.ndarray) -> bool:
-    """True if every element of ``a`` is smaller than ``b``'s (the vector criterion)."""
+    """True if every element of ``a`` is smaller than ``b``'s (the vector criterion).
+
+    An element whose value in ``b`` is exactly 0 must also be 0 in ``a``; a non-finite
+    ``a`` never dominates.
+    """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    if not np.all(np.isfinite(a)):
+    if (a < b).all():
+        return True
+    zb = b == 0
+    if not zb.any() or zb.all():
         return False
-    better = (a < b) | ((b == 0) & (a == 0))
-    return bool(np.all(better)) and not bool(np.all(b == 0))
+    return bool(((a < b) | (zb & (a == 0))).all())
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,6 +202,7 @@ class ARSO:
                 raise ValueError(f"bounds need lower < upper, got {self.lower.tolist()} and {self.upper.tolist()}")
             if np.any(x0 < self.lower) or np.any(x0 > self.upper):
                 raise ValueError(f"x0 = {x0.tolist()} lies outside the bounds {self.lower.tolist()} .. {self.upper.tolist()}")
+        self._bounded = bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
         if criterion not in _CRITERIA:
             raise ValueError(f"criterion must be one of {list(_CRITERIA)}, got {criterion!r}")
         if mean_rule not in _MEAN_RULES:
@@ -223,6 +230,7 @@ class ARSO:
         self._fail_run = 0  # consecutive failures since the last success
         self._fail_reset = 0  # consecutive failures since the last success or reset
         self._stop: str | None = None
+        self._draw = None  # cached (base, span) of the uniform draw
         self._t0 = time.perf_counter()
         self._hist: dict[str, list] = {k: [] for k in ("X", "J", "success", "best_J", "best_x", "sigma", "seconds")}
         if J0 is not None:
@@ -234,18 +242,24 @@ class ARSO:
         if self.J_best is None:
             return self.x0.copy()
         rng = self._rng
-        for _ in range(101):
-            dX = self.mu + math.sqrt(3.0) * self.sigma * (2.0 * rng.random(self._p) - 1.0)
-            x = self.x_best + dX
-            if np.all(x >= self.lower) and np.all(x <= self.upper):
+        # x = X* + mu + sqrt(3) sigma (2 RND - 1) = base + span * RND
+        if self._draw is None:
+            self._draw = (self.x_best + self.mu - math.sqrt(3.0) * self.sigma, 2.0 * math.sqrt(3.0) * self.sigma)
+        base, span = self._draw
+        x = base + span * rng.random(self._p)
+        if not self._bounded:
+            return x
+        for _ in range(100):
+            if (x >= self.lower).all() and (x <= self.upper).all():
                 return x
             if self.bound_handling == "clip":
                 break
+            x = base + span * rng.random(self._p)
         return np.clip(x, self.lower, self.upper)
 
     def tell(self, x: Sequence[float], J: Sequence[float]) -> bool:
         """Report the J of ``x``; returns True when the trial succeeded."""
-        x = np.asarray(x, dtype=float).ravel()
+        x = np.array(x, dtype=float).ravel()
         J = np.asarray(J, dtype=float).ravel()
         if x.size != self._p:
             raise ValueError(f"x must have {self._p} elements, got {x.size}")
@@ -256,7 +270,7 @@ class ARSO:
             raise ValueError(f"J must have {self.J_best.size} elements, got {J.size}")
         self.trials += 1
         ok = self._better(J, self.J_best)
-        sigma_used = self.sigma.copy()
+        sigma_used = self.sigma  # replaced, never modified in place
         if ok:
             self.successes += 1
             self.x_best, self.J_best = x.copy(), J.copy()
@@ -267,13 +281,15 @@ class ARSO:
             self.sigma = np.abs(self.mu - a) / math.sqrt(3.0)
             self._fail_run = 0
             self._fail_reset = 0
+            self._draw = None
         else:
             self._fail_run += 1
             self._fail_reset += 1
             if self._fail_reset >= self.n_reset:
-                self.mu = self.mu0.copy()
-                self.sigma = self.sigma_reset.copy()
+                self.mu = self.mu0
+                self.sigma = self.sigma_reset
                 self._fail_reset = 0
+                self._draw = None
         self._record(x, J, ok, sigma_used)
         self._check_stop()
         return ok
@@ -282,9 +298,10 @@ class ARSO:
         self.x0 = x.copy()
         self.x_best, self.J_best = x.copy(), J.copy()
         self.c = np.tile(x, (5, 1))
+        self._draw = None
         if self.weights is not None and self.weights.size != J.size:
             raise ValueError(f"weights must have {J.size} elements (one per element of J), got {self.weights.size}")
-        self._record(x, J, True, self.sigma.copy())
+        self._record(x, J, True, self.sigma)
         self._check_stop()
 
     def _scal(self, J):
@@ -292,19 +309,19 @@ class ARSO:
         return float(np.sum(w * J))
 
     def _better(self, J, Jb) -> bool:
-        if not np.all(np.isfinite(J)):
-            return False
         if self.criterion == "vector":
             return dominates(J, Jb)
+        if not np.isfinite(J).all():
+            return False
         return self._scal(J) < self._scal(Jb)
 
     def _record(self, x, J, ok, sigma):
-        h = self._hist
-        h["X"].append(x.copy())
+        h = self._hist  # best arrays and sigma are replaced on change, never mutated
+        h["X"].append(x)
         h["J"].append(J.copy())
         h["success"].append(bool(ok))
-        h["best_J"].append(self.J_best.copy())
-        h["best_x"].append(self.x_best.copy())
+        h["best_J"].append(self.J_best)
+        h["best_x"].append(self.x_best)
         h["sigma"].append(sigma)
         h["seconds"].append(time.perf_counter() - self._t0)
 
@@ -422,6 +439,7 @@ def arso_multistart(
     workers: int | None = None,
     mp_context: str = "spawn",
     progress: Callable[[], None] | None = None,
+    executor: Any = None,
     **options: Any,
 ) -> MultiStartResult:
     """ARSO from each of ``starts``, in parallel worker processes.
@@ -431,8 +449,9 @@ def arso_multistart(
     objective is pickled to the workers; an :class:`~sdpkit.nonlinear.OperatorObjective`
     re-creates its compiled model there (from numba's disk cache when available).
     ``mp_context`` is the multiprocessing start method (``"spawn"`` is safe with numba
-    and threads; ``"fork"`` starts faster on Linux). ``progress()`` is called once per
-    finished run.
+    and threads; ``"fork"`` starts faster on Linux). ``executor``: an existing
+    ``concurrent.futures`` executor to reuse (then ``workers`` and ``mp_context`` are
+    ignored and it is not shut down). ``progress()`` is called once per finished run.
     """
     import multiprocessing
     import os
@@ -450,7 +469,14 @@ def arso_multistart(
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if options.get("criterion") == "scalar" and options.get("weights") is None and hasattr(objective, "weights"):
         options["weights"] = objective.weights
-    if workers == 1 or len(starts) == 1:
+    if executor is not None:
+        futs = [executor.submit(_run_one, objective, s, c, options) for s, c in zip(starts, children)]
+        runs = []
+        for f in futs:
+            runs.append(f.result())
+            if progress is not None:
+                progress()
+    elif workers == 1 or len(starts) == 1:
         runs = []
         for s, c in zip(starts, children):
             runs.append(_run_one(objective, s, c, options))

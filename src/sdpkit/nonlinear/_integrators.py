@@ -51,6 +51,7 @@ __all__ = [
     "integrator",
     "operator",
     "amplification",
+    "spectral_radius",
 ]
 
 #: start-up modes of multistep methods -> code used by the loops
@@ -160,6 +161,12 @@ def operator(lambdas: Sequence[float], name: str | None = None) -> Integrator:
         name = "operator[" + ", ".join(f"{v:.6g}" for v in lam_t) + "]"
     order = 2 if (abs(sum(lam_t) - 1) < 1e-12 and len(lam_t) > 1) else 1
     return Integrator(name, "operator", lam_t, order, 1, "x(k+1) = x(k) + T sum_j lambda_j x'(k-j)")
+
+
+def spectral_radius(method: "str | Integrator | Sequence[float]", T: float, eigenvalues: Sequence[complex]) -> float:
+    """Largest :func:`amplification` over the modes ``s`` in ``eigenvalues`` at step ``T``."""
+    ev = np.atleast_1d(np.asarray(eigenvalues, dtype=complex))
+    return max((amplification(method, T * s) for s in ev), default=0.0)
 
 
 def amplification(method: "str | Integrator | Sequence[float]", hs: complex) -> float:

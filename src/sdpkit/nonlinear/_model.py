@@ -442,8 +442,19 @@ class _FileImpl:
         return res
 
 
+_REBUILT: dict = {}
+
+
 def _rebuild_file_model(text, file, overrides, base_dir):
-    return model_from_toml(text, file=file, overrides=overrides, base_dir=base_dir)
+    """Unpickling: rebuild from the file's text (memoized per process, for workers)."""
+    key = (text, file, tuple(sorted(overrides.items())), base_dir)
+    m = _REBUILT.get(key)
+    if m is None:
+        m = model_from_toml(text, file=file, overrides=overrides, base_dir=base_dir)
+        if len(_REBUILT) > 32:
+            _REBUILT.clear()
+        _REBUILT[key] = m
+    return m
 
 
 def _names(value: Any, where: _Where, table: str, key: str, allow_empty: bool = False) -> list[str]:
@@ -507,11 +518,7 @@ def load_model(path: str | Path, **overrides: float) -> NonlinearModel:
                 loc = f"{path}:{line}" if line else str(path)
                 raise ModelFileError(f"{loc}: [nonlinear] model: model file {str(target)!r} does not exist")
             return load_model(target, **overrides)
-        if isinstance(nl.get("model"), dict):
-            return _build_file_model(nl, text, str(path), overrides, path.parent, prefix="nonlinear")
-        raise ModelFileError(
-            f"{path}: [nonlinear] needs 'model = \"model-file.toml\"' or a [nonlinear.model] table"
-        )
+        raise ModelFileError(f"{path}: [nonlinear] needs 'model = \"model-file.toml\"' (the model file, relative to {path})")
     return _build_file_model(doc, text, str(path), overrides, path.parent)
 
 
@@ -524,8 +531,6 @@ def model_from_toml(
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{file}: not valid TOML: {exc}") from None
     base = Path(base_dir) if base_dir is not None else None
-    if "model" not in doc and isinstance(doc.get("nonlinear"), dict) and isinstance(doc["nonlinear"].get("model"), dict):
-        return _build_file_model(doc["nonlinear"], text, file, dict(overrides or {}), base, prefix="nonlinear")
     return _build_file_model(doc, text, file, dict(overrides or {}), base)
 
 

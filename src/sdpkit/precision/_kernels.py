@@ -422,3 +422,173 @@ def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
     for i in range(a.size):
         r = rnd[i] if stoch else int64(0)
         out[i] = sqrt_scalar(a[i], t, emin, emax, sub, sat, mode, r)
+
+
+# ---------------------------------------------------------------- linear simulations
+# (kept in this file: numba's cache only notices changes to a function's own file)
+
+
+@njit(cache=True, inline="always")
+def _rnd(mode, state):
+    if mode == STOCHASTIC:
+        return splitmix63(state)
+    return int64(0)
+
+
+@njit(cache=True, inline="always")
+def _add(a, b, fp, state):
+    return add_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
+
+
+@njit(cache=True, inline="always")
+def _mul(a, b, fp, state):
+    return mul_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
+
+
+@njit(cache=True)
+def _deriv_e(A, B, x, u, f, fp, state):
+    n = A.shape[0]
+    m = B.shape[1]
+    for i in range(n):
+        acc = _mul(A[i, 0], x[0], fp, state)
+        for j in range(1, n):
+            acc = _add(acc, _mul(A[i, j], x[j], fp, state), fp, state)
+        for j in range(m):
+            acc = _add(acc, _mul(B[i, j], u[j], fp, state), fp, state)
+        f[i] = acc
+
+
+@njit(cache=True)
+def _rk4_step_e(A, B, x, u0, uh, u1, h2, h1, h6, fp, state, k1, k2, k3, k4, xs):
+    n = x.size
+    _deriv_e(A, B, x, u0, k1, fp, state)
+    for j in range(n):
+        xs[j] = _add(x[j], _mul(h2, k1[j], fp, state), fp, state)
+    _deriv_e(A, B, xs, uh, k2, fp, state)
+    for j in range(n):
+        xs[j] = _add(x[j], _mul(h2, k2[j], fp, state), fp, state)
+    _deriv_e(A, B, xs, uh, k3, fp, state)
+    for j in range(n):
+        xs[j] = _add(x[j], _mul(h1, k3[j], fp, state), fp, state)
+    _deriv_e(A, B, xs, u1, k4, fp, state)
+    for j in range(n):
+        s = _add(k1[j], _add(k2[j], k2[j], fp, state), fp, state)
+        s = _add(s, _add(k3[j], k3[j], fp, state), fp, state)
+        s = _add(s, k4[j], fp, state)
+        x[j] = _add(x[j], _mul(h6, s, fp, state), fp, state)
+
+
+@njit(cache=True)
+def sim_linear_emulated(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, fp, state, X):
+    """Emulated linear simulation; ``kind`` 0 multistep (coefficients ``c``), 1 rk4.
+
+    ``U[k]``: input at k*T, ``Uh[k]``: input at k*T + T/2, ``rkc = (T/2, T, T/6)``
+    stored; the first ``n_start`` steps of a multistep method are RK4 steps.
+    """
+    n = A.shape[0]
+    p = c.size
+    x = x0.copy()
+    X[0, :] = x
+    F = np.zeros((p, n))
+    f = np.empty(n)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    xs = np.empty(n)
+    for k in range(n_steps):
+        if kind == 1 or k < n_start:
+            if kind == 0:
+                _deriv_e(A, B, x, U[k], f, fp, state)
+                for i in range(p - 1, 0, -1):
+                    F[i, :] = F[i - 1, :]
+                F[0, :] = f
+            _rk4_step_e(A, B, x, U[k], Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], fp, state,
+                        k1, k2, k3, k4, xs)
+        else:
+            _deriv_e(A, B, x, U[k], f, fp, state)
+            if k == 0:
+                for i in range(p):
+                    F[i, :] = f
+            else:
+                for i in range(p - 1, 0, -1):
+                    F[i, :] = F[i - 1, :]
+                F[0, :] = f
+            for j in range(n):
+                d = _mul(c[0], F[0, j], fp, state)
+                for i in range(1, p):
+                    d = _add(d, _mul(c[i], F[i, j], fp, state), fp, state)
+                x[j] = _add(x[j], d, fp, state)
+        X[k + 1, :] = x
+
+
+@njit(cache=True)
+def _deriv_n(A, B, x, u, f):
+    n = A.shape[0]
+    m = B.shape[1]
+    for i in range(n):
+        acc = A[i, 0] * x[0]
+        for j in range(1, n):
+            acc = acc + A[i, j] * x[j]
+        for j in range(m):
+            acc = acc + B[i, j] * u[j]
+        f[i] = acc
+
+
+@njit(cache=True)
+def _rk4_step_n(A, B, x, u0, uh, u1, h2, h1, h6, k1, k2, k3, k4, xs):
+    n = x.size
+    _deriv_n(A, B, x, u0, k1)
+    for j in range(n):
+        xs[j] = x[j] + h2 * k1[j]
+    _deriv_n(A, B, xs, uh, k2)
+    for j in range(n):
+        xs[j] = x[j] + h2 * k2[j]
+    _deriv_n(A, B, xs, uh, k3)
+    for j in range(n):
+        xs[j] = x[j] + h1 * k3[j]
+    _deriv_n(A, B, xs, u1, k4)
+    for j in range(n):
+        s = k1[j] + (k2[j] + k2[j])
+        s = s + (k3[j] + k3[j])
+        s = s + k4[j]
+        x[j] = x[j] + h6 * s
+
+
+@njit(cache=True)
+def sim_linear_native(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, X):
+    """The same loop as :func:`sim_linear_emulated` in the arrays' own dtype."""
+    n = A.shape[0]
+    p = c.size
+    x = x0.copy()
+    X[0, :] = x
+    F = np.zeros((p, n), A.dtype)
+    f = np.empty(n, A.dtype)
+    k1 = np.empty(n, A.dtype)
+    k2 = np.empty(n, A.dtype)
+    k3 = np.empty(n, A.dtype)
+    k4 = np.empty(n, A.dtype)
+    xs = np.empty(n, A.dtype)
+    for k in range(n_steps):
+        if kind == 1 or k < n_start:
+            if kind == 0:
+                _deriv_n(A, B, x, U[k], f)
+                for i in range(p - 1, 0, -1):
+                    F[i, :] = F[i - 1, :]
+                F[0, :] = f
+            _rk4_step_n(A, B, x, U[k], Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], k1, k2, k3, k4, xs)
+        else:
+            _deriv_n(A, B, x, U[k], f)
+            if k == 0:
+                for i in range(p):
+                    F[i, :] = f
+            else:
+                for i in range(p - 1, 0, -1):
+                    F[i, :] = F[i - 1, :]
+                F[0, :] = f
+            for j in range(n):
+                d = c[0] * F[0, j]
+                for i in range(1, p):
+                    d = d + c[i] * F[i, j]
+                x[j] = x[j] + d
+        X[k + 1, :] = x

@@ -1,0 +1,27 @@
+"""Optimal discrete designs: the cascade form of eq. 1-2 and the designers built on it.
+
+- :mod:`.cascade`: the eq. 1-2 parameterization (zeros by coefficients, complex poles by
+  radius and angle), the steady-state gain rule, bounds, analytic gradients;
+- :mod:`.optimizers`: Fletcher-Powell (DFP) and scipy's quasi-Newton methods behind one
+  interface;
+- :mod:`.fo`: frequency-domain optimization (the report's FO method, §1.1.1).
+"""
+
+from .cascade import Cascade, CascadeGrid, steady_state_target
+from .fo import FOResult, at_period, default_pole_radius, fo, frequency_error, frequency_grid
+from .optimizers import OPTIMIZERS, OptimizeResult, minimize
+
+__all__ = [
+    "fo",
+    "FOResult",
+    "frequency_grid",
+    "frequency_error",
+    "at_period",
+    "default_pole_radius",
+    "Cascade",
+    "CascadeGrid",
+    "steady_state_target",
+    "minimize",
+    "OptimizeResult",
+    "OPTIMIZERS",
+]

@@ -1,0 +1,698 @@
+"""Frequency-domain optimal discrete models: the report's FO method (Part I §1.1.1).
+
+:func:`fo` fits a discrete model in the cascade form of eq. 1-2 (see
+:mod:`sdpkit.design.cascade`) to the continuous frequency response by minimizing
+(eq. 1-1, with optional weights ``v_m``)::
+
+    E = sum_m v_m | H(j w_m) - Hd(e^{j w_m T}) |^2
+
+over the zero coefficients and the pole radii/angles, with the gain fixed by the
+steady-state condition, the poles either mapped exactly (``z = e^{s T}``, eq. 1-5) or
+kept inside the circle ``|z| <= r`` (eq. 1-6; default ``r = e^{T Re(s)}`` of the slowest
+pole), and optionally minimum-phase zeros. Gradients are analytic; the optimizer is
+scipy's L-BFGS-B by default or the report's Fletcher-Powell (DFP) with
+``optimizer="dfp"``. Several starts (one from the mapped poles, the others with random
+poles, each with its numerator fitted by linear least squares) make the result
+independent of a lucky start.
+
+Frequency grids (:func:`frequency_grid`): ``"start:stop:count"`` (uniform),
+``"log:start:stop:count"`` (logarithmic) or an explicit list, in rad/s, all at or
+below the Nyquist frequency ``pi/T``. The default is the report's proportion: 20 points
+uniform from ``0.035 pi/T`` to ``0.7 pi/T`` (0.35 .. 7 rad/s at ``T = pi/10``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..methods import check_period
+from ..model import DiscreteModel
+from ..systems import LTISystem, as_system, pair_conjugates
+from ._fo_kernels import fo_cost_grad
+from .cascade import Cascade, steady_state_target
+from .optimizers import OPTIMIZERS, minimize
+
+__all__ = ["fo", "FOResult", "frequency_grid", "frequency_error", "at_period", "DEFAULT_STARTS", "DEFAULT_HOPS",
+           "default_pole_radius", "DEFAULT_GRID_COUNT"]
+
+#: number of starts of the multi-start search (one informed, the rest random)
+DEFAULT_STARTS = 8
+#: number of hops: restarts from random perturbations of the best point so far
+DEFAULT_HOPS = 8
+#: points of the default grid (the report's 20 points, 0.035..0.7 of the Nyquist frequency)
+DEFAULT_GRID_COUNT = 20
+_INIT = ("informed", "random")
+
+
+# ---------------------------------------------------------------------------------------------
+# frequency grids
+# ---------------------------------------------------------------------------------------------
+def _num(text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{what}: {text!r} is not finite")
+    return v
+
+
+def _int_count(text: Any, what: str) -> int:
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: the point count {text!r} is not a whole number") from None
+    if not math.isfinite(v) or v != int(v) or v < 1:
+        raise ValueError(f"{what}: the point count must be a whole number >= 1, got {text!r}")
+    return int(v)
+
+
+def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:
+    """Frequencies (rad/s) of an FO grid.
+
+    ``spec``: ``"start:stop:count"`` (uniform, ``numpy.linspace``), ``"log:start:stop:count"``
+    (logarithmic, ``start > 0``), a list of numbers (or a string of numbers separated by
+    commas or spaces), or None for the default (20 points from ``0.035 pi/T`` to
+    ``0.7 pi/T``; needs ``T``). With ``T`` given, a frequency above the Nyquist
+    frequency ``pi/T`` is rejected.
+    """
+    what = "grid"
+    if spec is None:
+        if T is None:
+            raise ValueError("grid: the default grid needs the sampling period T")
+        T = check_period(T)
+        wn = math.pi / T
+        w = np.linspace(0.7 * wn / DEFAULT_GRID_COUNT, 0.7 * wn, DEFAULT_GRID_COUNT)
+    elif isinstance(spec, str):
+        text = spec.strip()
+        if not text:
+            raise ValueError("grid is empty; give 'start:stop:count', 'log:start:stop:count' or a list of rad/s")
+        if ":" in text:
+            parts = [p.strip() for p in text.split(":")]
+            log = parts[0].lower() == "log"
+            if log:
+                parts = parts[1:]
+            if len(parts) != 3:
+                raise ValueError(
+                    f"grid {spec!r}: expected 'start:stop:count' or 'log:start:stop:count' (rad/s)")
+            a = _num(parts[0], f"grid {spec!r}")
+            b = _num(parts[1], f"grid {spec!r}")
+            n = _int_count(parts[2], f"grid {spec!r}")
+            if b < a:
+                raise ValueError(f"grid {spec!r}: stop {b} is below start {a}")
+            if n == 1 and b != a:
+                raise ValueError(f"grid {spec!r}: one point needs start == stop")
+            if log:
+                if a <= 0:
+                    raise ValueError(f"grid {spec!r}: a logarithmic grid needs start > 0 rad/s, got {a}")
+                w = np.geomspace(a, b, n)
+            else:
+                w = np.linspace(a, b, n)
+        else:
+            parts = [p for p in text.replace(",", " ").split() if p]
+            w = np.array([_num(p, f"grid {spec!r}") for p in parts], float)
+    else:
+        try:
+            w = np.atleast_1d(np.asarray(spec, dtype=float))
+        except (TypeError, ValueError):
+            raise ValueError(f"grid must be 'start:stop:count', 'log:start:stop:count' or numbers, got {spec!r}") from None
+        if w.ndim != 1:
+            raise ValueError(f"grid must be one-dimensional, got shape {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("grid contains non-finite frequencies")
+    if w.size == 0:
+        raise ValueError("grid is empty; give at least one frequency (rad/s)")
+    if np.any(w < 0):
+        raise ValueError(f"grid frequencies must be >= 0 rad/s, got {float(w.min())}")
+    if len(np.unique(w)) != len(w):
+        raise ValueError("grid has repeated frequencies")
+    if T is not None:
+        T = check_period(T)
+        wn = math.pi / T
+        if np.any(w > wn * (1 + 1e-12)):
+            bad = float(w.max())
+            raise ValueError(
+                f"grid frequency {bad:g} rad/s is above the Nyquist frequency pi/T = {wn:.6g} rad/s (T = {T:g} s): "
+                "a discrete model cannot be fitted there")
+    return w
+
+
+def _weights(weights: Any, w: np.ndarray, H: np.ndarray) -> np.ndarray:
+    if weights is None:
+        return np.ones_like(w)
+    if isinstance(weights, str):
+        key = weights.strip().lower()
+        if key == "relative":
+            mag = np.abs(H)
+            if np.any(mag == 0):
+                raise ValueError("weights='relative' needs H(jw) != 0 at every grid frequency")
+            return 1.0 / mag**2
+        raise ValueError(f"weights must be None, 'relative' or one number >= 0 per grid frequency, got {weights!r}")
+    try:
+        v = np.atleast_1d(np.asarray(weights, float))
+    except (TypeError, ValueError):
+        raise ValueError(f"weights must be numbers, got {weights!r}") from None
+    if v.shape != w.shape:
+        raise ValueError(f"weights has {v.size} entries but the grid has {w.size} frequencies")
+    if not np.all(np.isfinite(v)) or np.any(v < 0) or not np.any(v > 0):
+        raise ValueError("weights must be finite, >= 0 and not all zero")
+    return v
+
+
+# ---------------------------------------------------------------------------------------------
+# result
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class FOResult:
+    """An FO design: the discrete model, its eq. 1-2 parameters and how it was found.
+
+    ``model`` is a :class:`~sdpkit.model.DiscreteModel` (simulate it, sweep it, plot it);
+    ``gain`` is ``A`` of eq. 1-2 (equal to ``model.gain``); ``a``/``b`` are the report's
+    coefficients (see :meth:`Cascade.report_coefficients`); ``numerator_factors`` and
+    ``denominator_factors`` the free factors as ascending ``z^-1`` coefficients;
+    ``zeros``/``poles`` the z-plane roots of ``model``; ``cost`` is E at the optimum;
+    ``iterations``/``history`` belong to the best start (``history``: E per iteration);
+    ``start_costs`` holds the final E of every start, ``evaluations`` counts all of them.
+    """
+
+    model: DiscreteModel
+    system: LTISystem
+    T: float
+    cascade: Cascade
+    params: np.ndarray
+    gain: float
+    cost: float
+    zeros: np.ndarray
+    poles: np.ndarray
+    a: tuple[float, ...]
+    b: tuple[float, ...]
+    numerator_factors: tuple[tuple[float, ...], ...]
+    denominator_factors: tuple[tuple[float, ...], ...]
+    grid: np.ndarray
+    weights: np.ndarray
+    radius: float
+    exact_poles: bool
+    min_phase: bool
+    steady_state: str
+    optimizer: str
+    iterations: int
+    evaluations: int
+    converged: bool
+    message: str
+    history: tuple[float, ...]
+    start_costs: tuple[float, ...]
+    seconds: float
+    gradient_norm: float = 0.0
+
+    def __post_init__(self) -> None:
+        for k in ("params", "zeros", "poles", "grid", "weights"):
+            v = np.array(getattr(self, k))
+            v.setflags(write=False)
+            object.__setattr__(self, k, v)
+
+    @property
+    def num(self) -> np.ndarray:
+        """Numerator in descending powers of z (padded to the length of ``den``)."""
+        return self.model.num
+
+    @property
+    def den(self) -> np.ndarray:
+        """Denominator in descending powers of z, ``den[0] == 1``."""
+        return self.model.den
+
+    @property
+    def spectral_radius(self) -> float:
+        return self.model.spectral_radius
+
+    def at_period(self, T: float) -> DiscreteModel:
+        """The same difference equation run at frame time ``T`` (see :func:`at_period`)."""
+        return at_period(self.model, T)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (``num``/``den`` descending in z, ``den[0] == 1``)."""
+        return {
+            "num": self.num.tolist(), "den": self.den.tolist(), "gain": self.gain, "cost": self.cost,
+            "poles": [complex(p) for p in self.poles], "zeros": [complex(z) for z in self.zeros],
+            "a": list(self.a), "b": list(self.b), "T": self.T, "radius": self.radius,
+            "exact_poles": self.exact_poles, "min_phase": self.min_phase, "steady_state": self.steady_state,
+            "optimizer": self.optimizer, "iterations": self.iterations, "evaluations": self.evaluations,
+            "converged": self.converged, "grid": self.grid.tolist(), "start_costs": list(self.start_costs),
+        }
+
+    def __repr__(self) -> str:
+        return (f"<FOResult T={self.T:g} NZ={self.cascade.n_zeros} NP={self.cascade.n_poles} "
+                f"NCP={self.cascade.n_complex_poles} cost={self.cost:.6g} gain={self.gain:.6g}>")
+
+
+def at_period(model: DiscreteModel, T: float) -> DiscreteModel:
+    """The same discrete coefficients run at another frame time ``T`` (report Fig. 1-6).
+
+    A difference equation designed at one period and run at another is the same
+    ``A, B, C, D`` with another ``T``; compare it against the exact reference on the new
+    grid to see what the change of frame time costs.
+    """
+    T = check_period(T)
+    if model.stages:
+        raise ValueError("at_period needs a z-form model (this one evaluates the input inside the step)")
+    info = dict(model.info)
+    info["designed_for_T"] = model.T
+    return DiscreteModel(model.A, model.B, model.C, model.D, T, model.method, dict(model.options),
+                         zeros=model.zeros, poles=model.poles, gain=model.gain, system=model.system, info=info)
+
+
+def frequency_error(model: DiscreteModel | FOResult, system: Any, grid: Any = None, weights: Any = None) -> float:
+    """E of eq. 1-1 for any discrete model of ``system`` on ``grid`` (default: the FO
+    default for the model's T; for an :class:`FOResult`, its own grid and weights)."""
+    if isinstance(model, FOResult):
+        if grid is None:
+            grid, weights = model.grid, model.weights if weights is None else weights
+        model = model.model
+    sys = as_system(system)
+    w = frequency_grid(grid, model.T)
+    H = sys.freqresp(w)
+    v = _weights(weights, w, H)
+    Hd = model.freqresp(w)
+    return float(np.sum(v * np.abs(H - Hd) ** 2))
+
+
+# ---------------------------------------------------------------------------------------------
+# the design
+# ---------------------------------------------------------------------------------------------
+def default_pole_radius(system: LTISystem, T: float, tol: float = 1e-12) -> float:
+    """``e^{T Re(s)}`` of the slowest pole (eq. 1-6), poles at s = 0 left out (1 if none)."""
+    p = np.asarray(system.poles)
+    p = p[np.abs(p) > tol]
+    if p.size == 0:
+        return 1.0
+    return float(min(1.0, math.exp(T * float(np.max(p.real)))))
+
+
+class _Objective:
+    """E(theta) and its gradient on a fixed grid, scaled by ``scale``.
+
+    ``compiled=True`` uses the numba kernel (:mod:`._fo_kernels`); ``False`` the NumPy
+    evaluation of :class:`~.cascade.CascadeGrid` (the reference implementation).
+    """
+
+    def __init__(self, cascade: Cascade, w: np.ndarray, H: np.ndarray, v: np.ndarray, T: float,
+                 compiled: bool = True) -> None:
+        self.cascade = cascade
+        self.grid = cascade.prepare(np.exp(-1j * w * T))
+        self.H = np.ascontiguousarray(H, dtype=complex)
+        self.v = np.ascontiguousarray(v, dtype=float)
+        self.scale = 1.0
+        self.nfev = 0
+        self.compiled = compiled
+        self._args = (np.ascontiguousarray(cascade._kind, dtype=np.int64),
+                      np.ascontiguousarray(cascade._sign, dtype=float),
+                      np.ascontiguousarray(cascade._pfactor, dtype=np.int64),
+                      bool(cascade.min_phase), cascade.gain == "free", float(cascade.steady_state),
+                      float(self.grid.fixed_one), np.ascontiguousarray(self.grid.x),
+                      np.ascontiguousarray(self.grid.fixed, dtype=complex), self.H, self.v)
+        self._g = np.zeros(cascade.n_params)
+
+    def cost(self, theta: np.ndarray) -> float:
+        """E (unscaled), no gradient."""
+        if self.compiled:
+            return float(fo_cost_grad(np.ascontiguousarray(theta, dtype=float), *self._args, False, self._g, 1.0))
+        e = self.grid.evaluate(theta) - self.H
+        E = float(np.sum(self.v * (e.real**2 + e.imag**2)))
+        return E if math.isfinite(E) else math.inf
+
+    def __call__(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
+        """(scaled E, scaled gradient)."""
+        self.nfev += 1
+        if self.compiled:
+            g = np.empty(theta.shape[0])
+            return fo_cost_grad(theta, *self._args, True, g, self.scale), g
+        Hd, J = self.grid.evaluate(theta, grad=True)
+        e = Hd - self.H
+        E = float(np.sum(self.v * (e.real**2 + e.imag**2)))
+        g = 2.0 * np.real(J @ (self.v * np.conj(e)))
+        if not (math.isfinite(E) and np.all(np.isfinite(g))):
+            return math.inf, np.zeros(len(theta))
+        return E * self.scale, g * self.scale
+
+
+def _fit_numerator(cascade: Cascade, theta: np.ndarray, obj: _Objective, min_phase: bool) -> np.ndarray:
+    """``theta`` with its numerator (and free gain) from a linear least-squares fit for the
+    poles in ``theta`` (under the steady-state condition). Returns ``theta`` unchanged
+    if the fit is singular."""
+    nzf = cascade.n_free_zeros
+    if nzf == 0 and cascade.gain != "free":
+        return theta
+    c1, c2, _, _ = cascade.factor_coefficients(theta)
+    den_f = cascade._sign < 0
+    x = obj.grid.x
+    F = 1.0 + c1[den_f, None] * x + c2[den_f, None] * obj.grid.x2
+    Dx = np.prod(F, axis=0) if den_f.any() else np.ones_like(x)
+    Q = obj.grid.fixed / Dx
+    Mc = Q[:, None] * x[:, None] ** np.arange(nzf + 1)[None, :]     # (M, NZ'+1)
+    sw = np.sqrt(obj.v)
+    Mr = np.vstack([sw[:, None] * Mc.real, sw[:, None] * Mc.imag])
+    hr = np.concatenate([sw * obj.H.real, sw * obj.H.imag])
+    try:
+        if cascade.gain == "free":
+            bvec = np.linalg.lstsq(Mr, hr, rcond=None)[0]
+        else:
+            D1 = float(np.prod(1.0 + c1[den_f] + c2[den_f])) if den_f.any() else 1.0
+            csum = cascade.steady_state * D1 / obj.grid.fixed_one
+            Mred = Mr[:, 1:] - Mr[:, :1]
+            rhs = hr - Mr[:, 0] * csum
+            tail = np.linalg.lstsq(Mred, rhs, rcond=None)[0] if nzf else np.zeros(0)
+            bvec = np.concatenate([[csum - tail.sum()], tail])
+    except np.linalg.LinAlgError:
+        return theta
+    if not np.all(np.isfinite(bvec)):
+        return theta
+    big = float(np.max(np.abs(bvec)))
+    if big == 0:
+        return theta
+    if abs(bvec[0]) < 1e-6 * big:
+        bvec[0] = math.copysign(1e-6 * big, bvec[0] if bvec[0] != 0 else 1.0)
+    zeros = np.roots(bvec) if nzf else np.zeros(0, complex)
+    if len(zeros) != nzf:  # pragma: no cover - leading coefficient kept nonzero above
+        return theta
+    if min_phase and nzf:
+        zeros = np.where(np.abs(zeros) > 1, 1 / np.conj(zeros), zeros)
+        zeros = np.where(np.abs(zeros) > 0.98, 0.98 * zeros / np.maximum(np.abs(zeros), 1e-300), zeros)
+    try:
+        zeros = pair_conjugates(zeros, "zeros", tol=1e-7)
+    except ValueError:
+        return theta
+    th = np.array(theta, float)
+    th[:nzf] = cascade.zero_params(zeros)
+    if cascade.gain == "free":
+        th[-1] = float(bvec[0])
+    return cascade.clip(th)
+
+
+def _informed_poles(cascade: Cascade, system: LTISystem, T: float, fixed: np.ndarray) -> np.ndarray:
+    """Free poles for the informed start: the system's poles mapped by z = e^{sT} (those
+    not held fixed), filled up with spread values where the model has more poles."""
+    r = cascade.radius
+    p = np.asarray(system.poles)
+    p = p[np.abs(p) > 1e-12]
+    mapped = np.exp(p * T)
+    if fixed.size:
+        keep = []
+        left = list(fixed)
+        for z in mapped:
+            j = int(np.argmin(np.abs(np.array(left) - z))) if left else -1
+            if left and abs(left[j] - z) < 1e-9:
+                left.pop(j)
+            else:
+                keep.append(z)
+        mapped = np.array(keep, complex)
+    cands_c = sorted([z for z in mapped if z.imag > 1e-12], key=lambda z: -abs(z))
+    cands_r = sorted([z.real for z in mapped if abs(z.imag) <= 1e-12], key=lambda v: -abs(v))
+    n_pairs = cascade.n_free_complex // 2
+    n_real = cascade.n_free_poles - cascade.n_free_complex
+    out: list[complex] = []
+    for k in range(n_pairs):
+        if k < len(cands_c):
+            z = cands_c[k]
+        else:
+            z = 0.6 * r * np.exp(1j * math.pi * (k + 1) / (n_pairs + 1))
+        out += [complex(z), complex(z).conjugate()]
+    extra_c = [c.real for c in cands_c[n_pairs:]]
+    reals = (cands_r + extra_c)[:n_real]
+    spread = [-0.5 * r, 0.0, 0.5 * r, -0.8 * r, 0.8 * r, -0.25 * r, 0.25 * r]
+    k = 0
+    while len(reals) < n_real:
+        reals.append(spread[k % len(spread)] * (1.0 - 0.01 * (k // len(spread))))
+        k += 1
+    out += [complex(v) for v in reals]
+    return np.array(out, complex)
+
+
+class _PoleObjective:
+    """E as a function of the free poles alone, the numerator fitted by linear least
+    squares for every pole set (variable projection, Golub and Pereyra 1973). At the
+    fitted numerator dE/dzeros = 0, so dE*/dpoles is the pole part of the full gradient
+    (Danskin): the same analytic gradient, in fewer, better-conditioned variables."""
+
+    def __init__(self, obj: _Objective, cascade: Cascade) -> None:
+        self.obj = obj
+        self.cascade = cascade
+        self.nz = cascade.n_free_zeros
+        self._th = np.zeros(cascade.n_params)
+
+    def full(self, tp: np.ndarray) -> np.ndarray:
+        th = self._th.copy()
+        th[self.nz:] = tp
+        return _fit_numerator(self.cascade, self.cascade.clip(th), self.obj, False)
+
+    def __call__(self, tp: np.ndarray) -> tuple[float, np.ndarray]:
+        th = self.full(tp)
+        f, g = self.obj(np.ascontiguousarray(th))
+        return f, g[self.nz:]
+
+
+def _projected_gradient(obj: _Objective, cascade: Cascade, theta: np.ndarray) -> float:
+    """Largest entry of the scaled gradient that points into the feasible box."""
+    if cascade.n_params == 0:
+        return 0.0
+    f, g = obj(np.ascontiguousarray(theta, dtype=float))
+    if not math.isfinite(f):
+        return math.inf
+    at_lo = theta <= cascade.lower + 1e-12 * np.maximum(1.0, np.abs(cascade.lower))
+    at_hi = theta >= cascade.upper - 1e-12 * np.maximum(1.0, np.abs(cascade.upper))
+    pg = np.where((at_lo & (g > 0)) | (at_hi & (g < 0)), 0.0, g)
+    return float(np.max(np.abs(pg)))
+
+
+def _count_arg(v: Any, what: str) -> int | None:
+    if v is None:
+        return None
+    if isinstance(v, bool):
+        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}") from None
+    if not math.isfinite(f) or f != int(f) or f < 0:
+        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
+    return int(f)
+
+
+def fo(
+    system: Any,
+    T: float,
+    zeros: int | None = None,
+    poles: int | None = None,
+    complex_poles: int | None = None,
+    *,
+    grid: Any = None,
+    weights: Any = None,
+    pole_radius: float | None = None,
+    exact_poles: bool = False,
+    min_phase: bool = False,
+    optimizer: str = "lbfgsb",
+    starts: int = DEFAULT_STARTS,
+    hops: int = DEFAULT_HOPS,
+    hop_scale: float = 0.1,
+    seed: int | np.random.Generator | None = 0,
+    init: str = "informed",
+    max_iter: int = 1000,
+    gtol: float = 1e-10,
+    ftol: float = 1e-14,
+) -> FOResult:
+    """Frequency-domain optimal discrete model of ``system`` at period ``T`` (report §1.1.1).
+
+    Parameters
+    ----------
+    system : anything :func:`sdpkit.as_system` accepts (SISO, stable or with poles at s = 0).
+    T : sampling period in seconds (> 0).
+    zeros, poles : NZ and NP, the numbers of ``z^-1`` factors of numerator and
+        denominator (default: the system's order for both).
+    complex_poles : NCP, how many of the NP poles are complex (even; default: as many as
+        the system has, up to NP).
+    grid : frequencies in rad/s: ``"start:stop:count"``, ``"log:start:stop:count"`` or a
+        list (default: 20 points from ``0.035 pi/T`` to ``0.7 pi/T``); see
+        :func:`frequency_grid`.
+    weights : None, ``"relative"`` (``1/|H|^2``) or one weight >= 0 per frequency.
+    pole_radius : r in (0, 1]: every free pole has ``|z| <= r`` (default
+        :func:`default_pole_radius`, eq. 1-6).
+    exact_poles : map the system's poles exactly (``z = e^{sT}``, eq. 1-5); extra model
+        poles (NP above the system's order) stay free inside ``r``.
+    min_phase : keep every free zero in ``|z| <= 1``.
+    optimizer : ``"lbfgsb"`` (default), ``"dfp"`` (the report's Fletcher-Powell),
+        ``"bfgs"`` or ``"slsqp"`` (see :mod:`sdpkit.design.optimizers`).
+    starts : number of starts (>= 1): the informed one and random ones (poles uniform in
+        their box, numerator fitted by least squares).
+    hops : further starts from random perturbations of the best point so far (normal,
+        ``hop_scale`` times each bounded parameter's range); the best of all is polished
+        in the full parameters and kept.
+    seed : seed or ``numpy.random.Generator`` for the random starts and hops.
+    init : ``"informed"`` (first start from the mapped poles, default) or ``"random"``
+        (every start random).
+    max_iter, gtol, ftol : per-start limits of the optimizer (on E scaled to 1 at the
+        informed start).
+
+    The gain follows the steady-state condition (:func:`~.cascade.steady_state_target`):
+    the discrete DC gain equals the continuous one; with ``m`` integrators the model
+    keeps ``m`` poles at ``z = 1`` and matches ``lim_{s->0} s^m H(s)``.
+    """
+    t0 = time.perf_counter()
+    sys = as_system(system)
+    if not sys.is_siso:
+        raise ValueError(f"fo needs a SISO system; this one has {sys.n_inputs} inputs and {sys.n_outputs} outputs")
+    T = check_period(T)
+    ps = np.asarray(sys.poles)
+    if np.any(ps.real > 1e-12):
+        raise ValueError("fo needs a stable system (poles with Re(s) <= 0): the frequency response of an unstable "
+                         "system is not the response it shows in simulation")
+    NZ = _count_arg(zeros, "zeros (NZ)")
+    NP = _count_arg(poles, "poles (NP)")
+    NCP = _count_arg(complex_poles, "complex_poles (NCP)")
+    if not isinstance(exact_poles, (bool, np.bool_)):
+        raise ValueError(f"exact_poles must be true or false, got {exact_poles!r}")
+    if not isinstance(min_phase, (bool, np.bool_)):
+        raise ValueError(f"min_phase must be true or false, got {min_phase!r}")
+    opt_key = str(optimizer).strip().lower().replace("-", "")
+    if opt_key not in OPTIMIZERS:
+        raise ValueError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {optimizer!r}")
+    starts = _count_arg(starts, "starts")
+    if starts is None or starts < 1:
+        raise ValueError(f"starts must be a whole number >= 1, got {starts!r}")
+    hops = _count_arg(hops, "hops")
+    if hops is None:
+        raise ValueError("hops must be a whole number >= 0, got None")
+    try:
+        hop_scale = float(hop_scale)
+    except (TypeError, ValueError):
+        raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}") from None
+    if not (math.isfinite(hop_scale) and hop_scale > 0):
+        raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}")
+    if init not in _INIT:
+        raise ValueError(f"init must be one of {', '.join(_INIT)}, got {init!r}")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+
+    n = len(ps)
+    nonzero = ps[np.abs(ps) > 1e-12]
+    n_cplx_sys = int(np.sum(np.abs(nonzero.imag) > 1e-12))
+    m, S, ss_what = steady_state_target(sys, T)
+    if NP is None:
+        NP = n
+    if NZ is None:
+        NZ = NP
+    fixed = np.exp(nonzero * T) if exact_poles else np.zeros(0, complex)
+    if exact_poles and NP < n:
+        raise ValueError(f"poles (NP) = {NP}: exact poles need NP >= the system's {n} poles")
+    if NCP is None:
+        if exact_poles:
+            NCP = n_cplx_sys
+        else:
+            free = max(NP - max(m, 0), 0)
+            NCP = min(n_cplx_sys, free - free % 2)
+    if pole_radius is None:
+        r = default_pole_radius(sys, T)
+    else:
+        try:
+            r = float(pole_radius)
+        except (TypeError, ValueError):
+            raise ValueError(f"pole_radius must be a number in (0, 1], got {pole_radius!r}") from None
+        if not (math.isfinite(r) and 0 < r <= 1):
+            raise ValueError(f"pole_radius must lie in (0, 1], got {pole_radius!r}")
+    cascade = Cascade(NZ, NP, NCP, radius=r, min_phase=bool(min_phase), fixed_poles=fixed, integrators=m,
+                      gain="steady-state", steady_state=S)
+
+    w = frequency_grid(grid, T)
+    H = sys.freqresp(w)
+    if not np.all(np.isfinite(H)):
+        bad = w[~np.isfinite(H)]
+        raise ValueError(f"grid: H(jw) is infinite at w = {bad.tolist()} rad/s (a pole on the imaginary axis); "
+                         "leave those frequencies out")
+    v = _weights(weights, w, H)
+    P = cascade.n_params
+    if P > 2 * int(np.sum(v > 0)):
+        raise ValueError(f"grid has {int(np.sum(v > 0))} weighted frequencies ({2 * int(np.sum(v > 0))} real conditions) "
+                         f"for {P} free parameters; give at least {math.ceil(P / 2)} frequencies")
+    obj = _Objective(cascade, w, H, v, T)
+
+    # ---- global search: starts and hops in pole space, then a polish of the best -----------
+    reduced = not min_phase and cascade.n_free_poles > 0
+    red = _PoleObjective(obj, cascade) if reduced else None
+    nzf = cascade.n_free_zeros
+    lo, hi = cascade.lower, cascade.upper
+
+    def prepare(th: np.ndarray) -> np.ndarray:
+        return _fit_numerator(cascade, cascade.clip(th), obj, bool(min_phase))
+
+    first: list[np.ndarray] = []
+    if init == "informed":
+        first.append(prepare(cascade.from_roots(np.zeros(nzf), _informed_poles(cascade, sys, T, fixed), margin=0.02)))
+    while len(first) < starts:
+        first.append(prepare(cascade.random(rng)))
+    E0 = [obj.cost(x) for x in first]
+    finite = [e for e in E0 if math.isfinite(e) and e > 0]
+    ref = finite[0] if finite else float(np.sum(v * np.abs(H) ** 2))
+    obj.scale = 1.0 / ref if ref > 0 else 1.0
+
+    runs: list[tuple[float, np.ndarray, Any]] = []   # (E, theta, OptimizeResult)
+
+    def local(x0: np.ndarray) -> tuple[float, np.ndarray, Any]:
+        if P == 0:
+            return obj.cost(x0), x0, None
+        if reduced:
+            res = minimize(red, x0[nzf:], cascade.bounds[nzf:], opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
+            th = red.full(res.x)
+        else:
+            res = minimize(obj, x0, cascade.bounds, opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
+            th = cascade.clip(res.x)
+        E = obj.cost(th)
+        return (E if math.isfinite(E) else math.inf), th, res
+
+    for x0 in first:
+        runs.append(local(x0))
+    span = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
+    for _ in range(hops if P else 0):
+        bE, bth, _ = min(runs, key=lambda r: r[0])
+        step = rng.normal(0.0, hop_scale, P) * span
+        step[:nzf] = 0.0 if reduced else step[:nzf]
+        runs.append(local(prepare(cascade.clip(bth + step, 0.005))))
+    bE, bth, bres = min(runs, key=lambda r: r[0])
+    if not math.isfinite(bE):
+        raise ValueError("fo: no start reached a finite error; check the grid and the model orders")
+    # polish in the full eq. 1-2 parameters (zeros and poles together)
+    if P:
+        pres = minimize(obj, bth, cascade.bounds, opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
+        pth = cascade.clip(pres.x)
+        pE = obj.cost(pth)
+        if pE <= bE:
+            bE, bth = pE, pth
+    else:
+        pres = None
+    x, E = cascade.canonical(bth), bE
+    pg = _projected_gradient(obj, cascade, x)
+    hist = list(bres.history) if bres is not None else []
+    if pres is not None:
+        hist += list(pres.history[1:])
+    history = tuple(h / obj.scale for h in hist) if hist else (E,)
+    iterations = (bres.nit if bres is not None else 0) + (pres.nit if pres is not None else 0)
+    converged = pres is None or pres.converged or pg <= 1e-6
+    message = "no free parameters" if pres is None else pres.message
+    start_costs = tuple(r[0] for r in runs)
+    opts = {"zeros": NZ, "poles": NP, "complex_poles": NCP, "pole_radius": r, "exact_poles": bool(exact_poles),
+            "min_phase": bool(min_phase)}
+    coeffs = cascade.report_coefficients(x)
+    model = cascade.model(x, T, system=sys, method="fo", options=opts,
+                          info={"cost": E, "steady_state": ss_what, "a": coeffs["a"], "b": coeffs["b"],
+                                "grid": w.tolist()})
+    return FOResult(
+        model=model, system=sys, T=T, cascade=cascade, params=x, gain=float(coeffs["A"]), cost=E,
+        zeros=np.array(model.zeros), poles=np.array(model.poles), a=tuple(coeffs["a"]), b=tuple(coeffs["b"]),
+        numerator_factors=tuple(tuple(f) for f in coeffs["numerator_factors"]),
+        denominator_factors=tuple(tuple(f) for f in coeffs["denominator_factors"]),
+        grid=w, weights=v, radius=r, exact_poles=bool(exact_poles), min_phase=bool(min_phase),
+        steady_state=ss_what, optimizer=opt_key, iterations=iterations,
+        evaluations=obj.nfev, converged=bool(converged), message=message, history=history,
+        gradient_norm=pg,
+        start_costs=start_costs, seconds=time.perf_counter() - t0,
+    )

@@ -1,0 +1,227 @@
+"""The ``[nonlinear]`` table of a project file: the ARSO study, as report sections.
+
+Keys (all optional except ``model``)::
+
+    [nonlinear]
+    model = "aircraft_model.toml"   # model file, relative to the project file
+    maneuvers = ["one", "two"]      # default: the model's first two
+    T = 0.5                         # frame time of the search (s)
+    T_compare = 0.25                # frame time of the comparison methods
+    terms = [1, 2, 3]               # ARSO-k levels
+    restarts = 2                    # runs per level (in parallel worker processes)
+    workers = 2                     # default: min(restarts, CPU count)
+    seed = 0
+    start = "steady"                # multistep start-up: rk4 | steady | euler
+    jitter = 0.02                   # restarts start this far (uniform, per coefficient) from the nested start
+    compare = ["milne-reynolds", "hamming"]
+    check = ["forward-difference", "ab-2", "delayed-tustin", "milne-reynolds", "hamming"]
+    cmaes = true                    # also compare with CMA-ES (table arso_vs_cmaes)
+    sigma0 = 0.01                   # ARSO settings (see sdpkit.nonlinear.ARSO)
+    n_reset = 20
+    n_stop = 5000
+    max_trials = 60000
+    bounds = [-3.0, 3.0]
+    criterion = "vector"            # vector | scalar
+    mean_rule = "forward"           # forward | literal
+
+Tables exported as CSV: ``table_1_1`` .. ``table_1_5``, ``arso_coefficients``,
+``arso_stability``, ``arso_vs_cmaes``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..report import FigureItem, Section, Table
+
+__all__ = ["project_section", "PROJECT_KEYS", "settings_from_table"]
+
+PROJECT_KEYS = {
+    "model", "maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed", "start", "jitter",
+    "compare", "check", "cmaes", "sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion",
+    "mean_rule",
+}
+_ARSO_KEYS = ("sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion", "mean_rule")
+
+
+def settings_from_table(table: Mapping[str, Any], error) -> dict[str, Any]:
+    """Check the ``[nonlinear]`` keys (except ``model``) and return the study settings.
+
+    ``error(key, problem)`` builds the exception to raise. Used by the project and the CLI.
+    """
+    unknown = set(table) - PROJECT_KEYS
+    if unknown:
+        raise error("nonlinear", f"unknown keys {sorted(unknown)}; valid keys: {sorted(PROJECT_KEYS)}")
+    out: dict[str, Any] = {}
+
+    def num(key, lo=None, integer=False):
+        v = table[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+            raise error(f"nonlinear.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+        if not math.isfinite(float(v)) or (lo is not None and v < lo):
+            raise error(f"nonlinear.{key}", f"must be {'>= ' + str(lo) if lo is not None else 'finite'}, got {v!r}")
+        return v
+
+    for key, lo in (("T", 1e-12), ("T_compare", 1e-12), ("sigma0", 1e-15), ("jitter", 0.0)):
+        if key in table:
+            out[key] = float(num(key, lo))
+    for key, lo in (("restarts", 1), ("workers", 1), ("seed", 0), ("n_reset", 1), ("n_stop", 1), ("max_trials", 0)):
+        if key in table:
+            out[key] = int(num(key, lo, integer=True))
+    if "terms" in table:
+        t = table["terms"]
+        if not isinstance(t, list) or not t or not all(isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= 10 for k in t):
+            raise error("nonlinear.terms", f"expected a list of integers from 1 to 10, got {t!r}")
+        out["terms"] = tuple(t)
+    for key in ("maneuvers", "compare", "check"):
+        if key in table:
+            v = table[key]
+            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+                raise error(f"nonlinear.{key}", f"expected a list of names, got {v!r}")
+            out[key] = tuple(v)
+    if "bounds" in table:
+        b = table["bounds"]
+        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in b) and b[0] < b[1]):
+            raise error("nonlinear.bounds", f"expected [lower, upper] with lower < upper, got {b!r}")
+        out["bounds"] = (float(b[0]), float(b[1]))
+    for key, valid in (("start", ("rk4", "steady", "euler")), ("criterion", ("vector", "scalar")),
+                       ("mean_rule", ("forward", "literal"))):
+        if key in table:
+            if table[key] not in valid:
+                raise error(f"nonlinear.{key}", f"must be one of {list(valid)}, got {table[key]!r}")
+            out[key] = table[key]
+    if "cmaes" in table:
+        if not isinstance(table["cmaes"], bool):
+            raise error("nonlinear.cmaes", f"expected true or false, got {table['cmaes']!r}")
+        out["cmaes"] = table["cmaes"]
+    return out
+
+
+def _table(study, name, caption, export):
+    cols, rows = getattr(study, name)()
+    return Table(tuple(cols), tuple(tuple(r) for r in rows), caption=caption, export=export)
+
+
+def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
+    """Run the ARSO study a ``[nonlinear]`` table describes; return its report sections."""
+    from ._model import ModelFileError, load_model
+    from ._study import arso_study
+
+    if not isinstance(table, Mapping):
+        raise ctx.error("nonlinear", "expected a table")
+    if "model" not in table:
+        raise ctx.error("nonlinear", "missing 'model' (the model file, relative to the project file)")
+    settings = settings_from_table({k: v for k, v in table.items() if k != "model"}, ctx.error)
+    if not isinstance(table["model"], str):
+        raise ctx.error("nonlinear.model", f"expected the name of a model file, got {table['model']!r}")
+    try:
+        model = load_model(ctx.resolve(table["model"]))
+    except ModelFileError as exc:
+        raise ctx.error("nonlinear.model", str(exc)) from None
+
+    want_cma = settings.pop("cmaes", True)
+    study_kw = {k: settings[k] for k in ("maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed",
+                                          "start", "jitter", "compare", "check") if k in settings}
+    arso_kw = {k: settings[k] for k in _ARSO_KEYS if k in settings}
+    try:
+        study = arso_study(model, progress=ctx.progress, **study_kw, **arso_kw)
+    except ValueError as exc:
+        raise ctx.error("nonlinear", str(exc)) from None
+
+    comparisons = []
+    if want_cma:
+        from ._cmaes import compare_with_arso
+        from ._performance import OperatorObjective
+
+        m1 = study.maneuvers[0]
+        obj = OperatorObjective(model, m1, study.T, study.settings["start"], study.references[(m1, study.T)])
+        for k in study.terms:
+            if k >= 2:
+                comparisons.append(compare_with_arso(obj, study.level(k).result, seed=int(study.settings["seed"])))
+
+    return sections_from_study(study, model, comparisons)
+
+
+def sections_from_study(study, model, comparisons=()) -> list[Section]:
+    """Report sections (tables, figures, data) of a finished :class:`ARSOStudy`."""
+    from ._plots import plot_study
+
+    m1 = study.maneuvers[0]
+    m2 = study.maneuvers[1] if len(study.maneuvers) > 1 else None
+    T, Tc = study.T, study.T_compare
+    tables = [
+        _table(study, "table_1_1", f"Table 1.1: RMS error of each state, maneuver {m1!r}, T = {T:g} s "
+               f"(comparison methods at T = {Tc:g} s; 'unstable' = the run was aborted)", "table_1_1"),
+    ]
+    if m2:
+        tables += [
+            _table(study, "table_1_2", f"Table 1.2: maneuver {m2!r} with the coefficients optimized on {m1!r}", "table_1_2"),
+            _table(study, "table_1_3", f"Table 1.3: maneuver {m2!r} with coefficients re-optimized on it", "table_1_3"),
+            _table(study, "table_1_4", f"Table 1.4: maneuver {m1!r} with the coefficients optimized on {m2!r}", "table_1_4"),
+        ]
+    if 2 in study.terms:
+        tables.append(_table(study, "table_1_5", f"Table 1.5: ARSO-2's J on {m1!r} as a percentage of each state's "
+                             "dynamic range (max - min of the reference)", "table_1_5"))
+    tables.append(_table(study, "coefficient_table", "Coefficients found (newest derivative first: lambda_N .. lambda_0)",
+                         "arso_coefficients"))
+    tables.append(_table(study, "stability_table", "Stability: spectral radius at trim and the simulation of "
+                         f"maneuver {m1!r}", "arso_stability"))
+    if comparisons:
+        rows = []
+        for c in comparisons:
+            rows.append((f"ARSO-{c.terms}", c.arso_evaluations, c.arso_seconds, c.cma_sum_evaluations,
+                         c.cma_sum_seconds, c.ratio_sum, c.cma_dominate_evaluations, c.cma_dominate_seconds,
+                         c.ratio_dominate))
+        tables.append(Table(
+            ("level", "ARSO evaluations", "ARSO s", "CMA-ES evals (same sum J/range)", "CMA-ES s (sum)",
+             "ratio ARSO/CMA (sum)", "CMA-ES evals (dominating)", "CMA-ES s (dominating)", "ratio ARSO/CMA (dominating)"),
+            tuple(rows),
+            caption="ARSO (vector criterion) against CMA-ES on the same objective: evaluations and seconds to reach "
+                    "ARSO's final J, as the scalarized sum and as a point at least as good in every element",
+            export="arso_vs_cmaes",
+        ))
+    f1, f2, f3 = plot_study(study, m1)
+    figs = (
+        FigureItem(f"arso_trajectories_{m1}", f1, f"States against the reference, maneuver {m1!r}, T = {T:g} s"),
+        FigureItem(f"arso_errors_{m1}", f2, f"Errors against the reference, maneuver {m1!r}, T = {T:g} s"),
+        FigureItem("arso_history", f3, "ARSO: best J (relative to the start) against trials"),
+    )
+    lev_text = "; ".join(
+        f"ARSO-{k} ({man}): " + ", ".join(f"{v:.6g}" for v in lev.lambdas) for (man, k), lev in study.levels.items()
+    )
+    text = (
+        f"Model: {study.model_name} (from {model.source}). Frame time T = {T:g} s; input sampled at the frame "
+        f"rate and held; reference: adaptive DOP853 at rtol 1e-10 with the same held input. J_i is the RMS error "
+        f"of state i at the frame instants. The operator is x(k+1) = x(k) + T sum_j lambda_j x'(k-j), "
+        f"multistep start-up: {study.settings['start']}. ARSO with the report's vector criterion (a trial "
+        f"succeeds only if every element of J improves), {study.settings['restarts']} runs per level, seed "
+        f"{study.settings['seed']}.\n\nCoefficients: {lev_text}.\n\nStudy time: {study.elapsed_s:.1f} s."
+    )
+    data = {
+        "T": T,
+        "T_compare": Tc,
+        "maneuvers": list(study.maneuvers),
+        "states": list(study.states),
+        "units": list(study.units),
+        "levels": {
+            f"ARSO-{k}@{man}": {"lambdas": lev.lambdas.tolist(), "J": lev.J.tolist(), "trials": lev.result.trials,
+                                "successes": lev.result.successes, "stop_reason": lev.result.stop_reason,
+                                "start": lev.start.tolist()}
+            for (man, k), lev in study.levels.items()
+        },
+        "J": {f"{lab}|{man}|T={TT:g}": p.J.tolist() for (lab, man, TT), p in study.perf.items()},
+        "dynamic_range": {man: study.references[(man, T)].dynamic_range.tolist() for man in study.maneuvers},
+        "stability": [vars(s) for s in study.stability],
+        "settings": dict(study.settings),
+        "cmaes": [dict(vars(c), ratio_sum=c.ratio_sum, ratio_dominate=c.ratio_dominate) for c in comparisons],
+    }
+    records = []
+    for (lab, man, TT), p in study.perf.items():
+        for i, s in enumerate(study.states):
+            records.append({"study": "arso", "method": lab, "maneuver": man, "T": TT, "state": s,
+                            "J": float(p.J[i]), "percent_of_range": float(p.percent[i])})
+    return [Section(title=f"ARSO: {study.model_name}", text=text, tables=tuple(tables), figures=figs, data=data,
+                    records=tuple(records), key="nonlinear")]

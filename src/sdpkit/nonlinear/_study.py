@@ -1,0 +1,358 @@
+"""The report's ARSO study (§1.2.4, Tables 1.1 - 1.5) for any model with two maneuvers.
+
+Protocol (what :func:`arso_study` does):
+
+1. References: the accurate solution (see :mod:`._reference`) of each maneuver at the
+   frame time ``T`` and at the comparison frame time ``T_compare``.
+2. ARSO-k on maneuver one, for k in ``terms``: k coefficients, started from the level
+   below padded with a zero (ARSO-1 from forward difference, ``[1]``), so with the
+   vector criterion every level is at least as good as the one below in every element.
+   ``restarts`` independent runs per level: the first from that start, the others from
+   the start moved by a uniform jitter of +-``jitter`` per coefficient; seeds from
+   ``SeedSequence(seed)``. The level keeps the best run among those at least as good
+   as the level below in every element (see :class:`~sdpkit.nonlinear.MultiStartResult`
+   for "best").
+3. Maneuver two: the maneuver-one coefficients are evaluated on it (Table 1.2), then
+   re-optimized on it from those coefficients (Table 1.3), and the re-optimized ones
+   are run on maneuver one (Table 1.4).
+4. Forward difference and AB-2 at ``T``; the ``compare`` methods (Milne-Reynolds,
+   Hamming) at ``T_compare``; a stability check of the ``check`` methods at both frame
+   times: the spectral radius of each method for the non-zero eigenvalues of the
+   linearization at trim (the zero modes, range and altitude, give 1 for every
+   consistent method), and whether the simulation of maneuver one completes.
+5. Table 1.5: ARSO-2's J on maneuver one as a percentage of each state's dynamic range.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ._arso import MultiStartResult, arso_multistart, dominates
+from ._integrators import Trajectory, integrator, simulate, spectral_radius
+from ._performance import OperatorObjective, Performance, performance
+from ._reference import reference_solution
+
+__all__ = ["ARSOLevel", "StabilityRow", "ARSOStudy", "arso_study", "DEFAULT_ARSO_OPTIONS"]
+
+#: ARSO settings of the study (and the CLI), tuned for the aircraft at T = 0.5 s
+DEFAULT_ARSO_OPTIONS: dict[str, Any] = {
+    "sigma0": 0.01,
+    "n_reset": 20,
+    "n_stop": 5000,
+    "max_trials": 60000,
+    "bounds": (-3.0, 3.0),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class ARSOLevel:
+    """ARSO with ``terms`` coefficients on one maneuver: all runs and the one kept."""
+
+    terms: int
+    maneuver: str
+    start: np.ndarray
+    search: MultiStartResult
+    chosen: int
+
+    @property
+    def result(self):
+        return self.search.runs[self.chosen]
+
+    @property
+    def lambdas(self) -> np.ndarray:
+        return self.result.x
+
+    @property
+    def J(self) -> np.ndarray:
+        return self.result.J
+
+
+@dataclass(frozen=True)
+class StabilityRow:
+    """One method at one frame time: linear stability at trim and the simulation outcome."""
+
+    method: str
+    T: float
+    spectral_radius: float
+    linear_stable: bool
+    completed: bool
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class ARSOStudy:
+    """Everything the tables and plots of the study are made from."""
+
+    model_name: str
+    states: tuple[str, ...]
+    units: tuple[str, ...]
+    T: float
+    T_compare: float
+    maneuvers: tuple[str, ...]
+    terms: tuple[int, ...]
+    levels: Mapping[tuple[str, int], ARSOLevel]
+    perf: Mapping[tuple[str, str, float], Performance]
+    references: Mapping[tuple[str, float], Trajectory]
+    trajectories: Mapping[tuple[str, str], Trajectory]
+    stability: tuple[StabilityRow, ...]
+    compare: tuple[str, ...]
+    eigenvalues: np.ndarray
+    elapsed_s: float
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    # -------------------------------------------------------------- lookups
+    def level(self, terms: int, maneuver: str | None = None) -> ARSOLevel:
+        man = self.maneuvers[0] if maneuver is None else maneuver
+        key = (man, terms)
+        if key not in self.levels:
+            raise ValueError(f"no ARSO-{terms} on maneuver {man!r}; levels: {sorted(self.levels)}")
+        return self.levels[key]
+
+    def J(self, label: str, maneuver: str, T: float | None = None) -> np.ndarray:
+        """J of a method label (``"ARSO-2"``, ``"ARSO-2@two"``, ``"forward-difference"``...)."""
+        T = self.T if T is None else T
+        return self.perf[(label, maneuver, float(T))].J
+
+    # -------------------------------------------------------------- tables
+    def _rowlabels(self):
+        return [(f"J{i + 1}", s, u) for i, (s, u) in enumerate(zip(self.states, self.units))]
+
+    def _table(self, cols: Sequence[tuple[str, str, str, float]]):
+        """cols: (header, label, maneuver, T)."""
+        columns = ["J", "state", "unit"] + [c[0] for c in cols]
+        rows = []
+        for i, (j, s, u) in enumerate(self._rowlabels()):
+            rows.append([j, s, u] + [float(self.perf[(lab, man, T)].J[i]) for _h, lab, man, T in cols])
+        return columns, rows
+
+    def table_1_1(self):
+        """Maneuver one at T: ARSO-k, forward difference (and AB-2), compare methods at T_compare."""
+        m1 = self.maneuvers[0]
+        cols = [(f"ARSO-{k}", f"ARSO-{k}", m1, self.T) for k in self.terms]
+        cols.append(("forward difference", "forward-difference", m1, self.T))
+        cols.append(("AB-2", "ab-2", m1, self.T))
+        for c in self.compare:
+            cols.append((f"{c} (T = {self.T_compare:g})", c, m1, self.T_compare))
+        return self._table(cols)
+
+    def _cross(self, coeff_man: str, run_man: str, label_suffix: str):
+        ks = [k for k in self.terms if (coeff_man, k) in self.levels and k >= 2]
+        cols = [(f"ARSO-{k}", f"ARSO-{k}{label_suffix}", run_man, self.T) for k in ks]
+        return self._table(cols)
+
+    def table_1_2(self):
+        """Maneuver two run with the maneuver-one coefficients."""
+        return self._cross(self.maneuvers[0], self.maneuvers[1], "")
+
+    def table_1_3(self):
+        """Maneuver two with coefficients re-optimized on it."""
+        return self._cross(self.maneuvers[1], self.maneuvers[1], f"@{self.maneuvers[1]}")
+
+    def table_1_4(self):
+        """Maneuver one run with the maneuver-two coefficients."""
+        return self._cross(self.maneuvers[1], self.maneuvers[0], f"@{self.maneuvers[1]}")
+
+    def table_1_5(self, terms: int = 2):
+        """ARSO-``terms`` J on maneuver one as a percentage of each state's dynamic range."""
+        p = self.perf[(f"ARSO-{terms}", self.maneuvers[0], self.T)]
+        columns = ["J", "state", "unit", f"ARSO-{terms}", "dynamic range", "percent"]
+        rows = []
+        for i, (j, s, u) in enumerate(self._rowlabels()):
+            rows.append([j, s, u, float(p.J[i]), float(p.dynamic_range[i]), float(p.percent[i])])
+        return columns, rows
+
+    def coefficient_table(self):
+        """The coefficients found (newest derivative first), their sum and the search effort."""
+        columns = ["level", "optimized on", "lambdas", "sum", "trials", "successes", "stop", "runs"]
+        rows = []
+        for (man, k), lev in sorted(self.levels.items(), key=lambda kv: (self.maneuvers.index(kv[0][0]), kv[0][1])):
+            r = lev.result
+            rows.append([f"ARSO-{k}", man, " ".join(f"{v:.6g}" for v in r.x), float(np.sum(r.x)), r.trials,
+                         r.successes, r.stop_reason, len(lev.search.runs)])
+        return columns, rows
+
+    def stability_table(self):
+        columns = ["method", "T", "spectral radius (trim, non-zero modes)", "linearly stable", "simulation"]
+        rows = [[s.method, s.T, s.spectral_radius, "yes" if s.linear_stable else "no",
+                 "completed" if s.completed else s.reason] for s in self.stability]
+        return columns, rows
+
+
+def _qualifies(J: np.ndarray, J_prev: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(J)) and np.all(J <= J_prev * (1 + 1e-9) + 1e-300))
+
+
+def _run_level(obj, start, prev_J, terms, man, *, restarts, jitter, ss, workers, executor, progress, options):
+    jitter_ss, run_ss = ss.spawn(2)
+    rng = np.random.default_rng(jitter_ss)
+    lo, hi = options.get("bounds", (-np.inf, np.inf))
+    starts = [start]
+    for _ in range(restarts - 1):
+        starts.append(np.clip(start + jitter * (2 * rng.random(start.size) - 1), lo, hi))
+    search = arso_multistart(obj, starts, seed=run_ss, workers=workers, executor=executor,
+                             progress=progress, **options)
+    ok = [i for i, r in enumerate(search.runs) if _qualifies(r.J, prev_J)] or [0]
+    best = ok[0]
+    for i in ok:
+        ri, rb = search.runs[i].J, search.runs[best].J
+        if dominates(ri, rb) or (not dominates(rb, ri) and np.sum(ri * obj.weights) < np.sum(rb * obj.weights)):
+            best = i
+    return ARSOLevel(terms, man, np.asarray(start, dtype=float), search, best)
+
+
+def arso_study(
+    model,
+    *,
+    maneuvers: Sequence[str] | None = None,
+    T: float = 0.5,
+    T_compare: float = 0.25,
+    terms: Sequence[int] = (1, 2, 3),
+    restarts: int = 2,
+    seed: int = 0,
+    workers: int | None = None,
+    start: str = "rk4",
+    jitter: float = 0.02,
+    compare: Sequence[str] = ("milne-reynolds", "hamming"),
+    check: Sequence[str] = ("forward-difference", "ab-2", "ab-3", "delayed-tustin", "milne-reynolds", "hamming", "rk-4"),
+    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    mp_context: str = "spawn",
+    **arso_options: Any,
+) -> ARSOStudy:
+    """Run the report's ARSO study on ``model`` (see the module docs for the protocol).
+
+    ``maneuvers``: the two maneuver names (default: the model's first two; one is
+    enough for Table 1.1 and 1.5). ``arso_options`` override :data:`DEFAULT_ARSO_OPTIONS`
+    (``sigma0``, ``n_reset``, ``n_stop``, ``max_trials``, ``bounds``, ``criterion``...).
+    ``progress(description, total)`` returns a function called once per unit of work.
+    """
+    t0 = time.perf_counter()
+    names = list(model.maneuvers) if maneuvers is None else list(maneuvers)
+    if maneuvers is None:
+        names = names[:2]
+    if not names:
+        raise ValueError(f"model {model.name!r} has no maneuvers")
+    for n in names:
+        model.maneuver(n)
+    if len(names) > 2:
+        raise ValueError(f"maneuvers names one or two maneuvers, got {names}")
+    terms = tuple(sorted({int(k) for k in terms}))
+    if not terms or terms[0] < 1 or terms[-1] > 10:
+        raise ValueError(f"terms must be integers from 1 to 10, got {list(terms)}")
+    if not isinstance(restarts, int) or restarts < 1:
+        raise ValueError(f"restarts must be a positive integer, got {restarts!r}")
+    if not (T > 0 and T_compare > 0):
+        raise ValueError(f"T and T_compare must be > 0, got {T} and {T_compare}")
+    for mname in (*compare, *check):
+        integrator(mname)
+    options = dict(DEFAULT_ARSO_OPTIONS)
+    options.update(arso_options)
+    m1 = names[0]
+    m2 = names[1] if len(names) > 1 else None
+    reopt = [k for k in terms if k >= 2] if m2 else []
+    n_runs = (len(terms) + len(reopt)) * restarts
+    advance = progress("ARSO study", n_runs + 2) if progress is not None else (lambda: None)
+
+    refs: dict[tuple[str, float], Trajectory] = {}
+    for man in names:
+        for TT in {float(T), float(T_compare)}:
+            refs[(man, TT)] = reference_solution(model, man, TT)
+    objs = {man: OperatorObjective(model, man, T, start, refs[(man, float(T))]) for man in names}
+    advance()
+
+    ss = np.random.SeedSequence(seed)
+    level_seeds = iter(ss.spawn(len(terms) + len(reopt)))
+    levels: dict[tuple[str, int], ARSOLevel] = {}
+
+    executor = None
+    if workers is None:
+        import os
+
+        workers = min(restarts, os.cpu_count() or 1)
+    if workers > 1 and restarts > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(mp_context))
+    try:
+        obj1 = objs[m1]
+        prev_x = np.array([1.0])
+        prev_J = obj1(prev_x)
+        for k in terms:
+            startv = np.zeros(k)  # terms ascend, so the level below always fits
+            startv[: prev_x.size] = prev_x
+            lev = _run_level(obj1, startv, prev_J, k, m1, restarts=restarts, jitter=jitter, ss=next(level_seeds),
+                             workers=workers, executor=executor, progress=advance, options=options)
+            levels[(m1, k)] = lev
+            prev_x, prev_J = lev.lambdas, lev.J
+        if m2:
+            obj2 = objs[m2]
+            for k in reopt:
+                startv = levels[(m1, k)].lambdas
+                lev = _run_level(obj2, startv, obj2(startv), k, m2, restarts=restarts, jitter=jitter,
+                                 ss=next(level_seeds), workers=workers, executor=executor, progress=advance,
+                                 options=options)
+                levels[(m2, k)] = lev
+    finally:
+        if executor is not None:
+            executor.shutdown()
+
+    perf: dict[tuple[str, str, float], Performance] = {}
+    trajs: dict[tuple[str, str], Trajectory] = {}
+
+    def run(label, method, man, TT):
+        sim = simulate(model, method, TT, man, start=start)
+        perf[(label, man, float(TT))] = performance(sim, refs[(man, float(TT))])
+        if float(TT) == float(T):
+            trajs[(label, man)] = sim
+
+    for man in names:
+        for (lman, k), lev in levels.items():
+            label = f"ARSO-{k}" if lman == m1 else f"ARSO-{k}@{lman}"
+            run(label, lev.lambdas, man, T)
+        run("forward-difference", "forward-difference", man, T)
+        run("ab-2", "ab-2", man, T)
+        for c in compare:
+            run(c, c, man, T_compare)
+
+    lin = model.linearize()
+    ev = lin.eigenvalues
+    modes = ev[np.abs(ev) > 1e-9 * max(1.0, float(np.max(np.abs(ev)) if ev.size else 1.0))]
+    rows = []
+    for mname in check:
+        for TT in (float(T), float(T_compare)):
+            rho = spectral_radius(mname, TT, modes)
+            sim = simulate(model, mname, TT, m1, start=start)
+            rows.append(StabilityRow(integrator(mname).name, TT, rho, rho <= 1 + 1e-9, sim.completed, sim.reason))
+    for (lman, k), lev in levels.items():
+        if lman != m1:
+            continue
+        rho = spectral_radius(lev.lambdas, T, modes)
+        rows.append(StabilityRow(f"ARSO-{k}", float(T), rho, rho <= 1 + 1e-9, True, ""))
+    advance()
+
+    settings = dict(options, T=T, T_compare=T_compare, terms=list(terms), restarts=restarts, seed=seed,
+                    workers=workers, start=start, jitter=jitter, maneuvers=names)
+    settings["bounds"] = list(settings["bounds"])
+    return ARSOStudy(
+        model_name=model.name,
+        states=tuple(model.states),
+        units=tuple(model.unit(s) for s in model.states),
+        T=float(T),
+        T_compare=float(T_compare),
+        maneuvers=tuple(names),
+        terms=terms,
+        levels=levels,
+        perf=perf,
+        references=refs,
+        trajectories=trajs,
+        stability=tuple(rows),
+        compare=tuple(compare),
+        eigenvalues=lin.eigenvalues,
+        elapsed_s=time.perf_counter() - t0,
+        settings=settings,
+    )

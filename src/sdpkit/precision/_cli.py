@@ -1,0 +1,75 @@
+"""``sdp wordlength PROJECT.toml [--json] [--out DIR]``: the word-length study of a project.
+
+Runs the project's ``[wordlength]`` table (see :mod:`sdpkit.precision._project`) and
+prints the optimal step of every configuration and the report's claim (a rich table, or
+with ``--json`` ``{"optimum": [...], "curves": [...], "claim": {...}}``). ``--out DIR``
+also writes the report of this study (HTML, PNG, CSV, JSON) into DIR.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def register(app: typer.Typer, design_app: typer.Typer) -> None:
+    from ..cli import emit_json, user_errors
+
+    @app.command("wordlength")
+    @user_errors
+    def wordlength_cmd(
+        project: Path = typer.Argument(..., help="a TOML project file with a [system] and a [wordlength] table"),
+        json_out: bool = typer.Option(False, "--json", help="print JSON: optimum, curves, claim"),
+        out: Optional[Path] = typer.Option(None, "--out", help="also write the study's report into this folder"),
+    ):
+        """Round-off against truncation: total error against step for formats, roundings, methods."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from .._cli_workbench import rich_progress
+        from ..project import ProjectContext, ProjectError, load_project
+        from ..report import write_report
+        from ._project import study_from_table, study_sections
+
+        doc = load_project(project)
+        if "wordlength" not in doc:
+            raise ProjectError(f"{project}: no [wordlength] table to run")
+        with rich_progress(not json_out) as prog:
+            ctx = ProjectContext(path=Path(project), project=doc)
+            if prog is not None:
+                ctx.progress = prog
+            study = study_from_table(doc["wordlength"], ctx)
+        files = None
+        if out is not None:
+            sections = study_sections(study)
+            files = write_report(out, str(doc.get("title", Path(project).stem)), sections,
+                                 extra={"project": str(project)})
+        if json_out:
+            d = study.to_dict()
+            if files is not None:
+                d["files"] = sorted(files)
+            emit_json(d)
+            return
+        from rich.console import Console
+        from rich.table import Table
+
+        t = Table(title="word length: least total error per configuration")
+        for c in ("method", "format", "rounding", "T_opt (s)", "1/T_opt (Hz)", "error", "minimum in range",
+                  "model crossing T (s)"):
+            t.add_column(c, justify="left" if c in ("method", "format", "rounding") else "right")
+        for o in study.optimum:
+            t.add_row(o.method, o.format, o.rounding, f"{o.h_opt:.4g}", f"{1 / o.h_opt:.4g}", f"{o.error:.3e}",
+                      "yes" if o.interior else "no", f"{o.h_cross:.3g}")
+        con = Console()
+        con.print(t)
+        if study.claim is not None:
+            cl = study.claim
+            con.print(
+                f"claim: {cl.fast.method}/{cl.fast.format}/{cl.fast.rounding} at T = {cl.fast.h:g} s: "
+                f"{cl.fast_error:.3e}; {cl.slow.method}/{cl.slow.format}/{cl.slow.rounding} at T = "
+                f"{cl.slow.h:g} s: {cl.slow_error:.3e}; ratio {cl.ratio:.3g}"
+            )
+        if files is not None:
+            con.print(f"wrote {len(files)} files to {out}/ (open {out / 'report.html'})")

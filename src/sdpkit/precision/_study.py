@@ -1,0 +1,387 @@
+"""The word-length study: total error against step for formats x roundings x methods.
+
+For each configuration (integration method, number format, rounding mode) and each step
+``T`` of a log-spaced range, the step response of ``x' = A x + B u`` is simulated in the
+emulated arithmetic (:func:`sdpkit.precision.simulate_linear`) and compared with the exact
+response (:func:`sdpkit.precision._reference.step_states`, float64). The error measure of
+each state is :func:`error_measure`:
+
+    E_i(T) = mean_{k=1..N} |x_i(k) - x_i(kT)| / R_i,     R_i = max_t x_i - min_t x_i
+
+the mean absolute error over the sampling instants of [0, t_final], divided by the
+state's dynamic range over [0, t_final] (taken from the exact response on a fixed fine
+grid, so it is the same for every T). A state that passes through zero, or starts at zero
+with zero slope, is no problem for it; a state that stays exactly zero (R_i = 0) is
+measured in absolute terms. The configuration's total error is the mean of E_i over the
+states; its optimum is the step of the grid with the least total error ("interior" when
+it is not at either end of the range, i.e. the curve has a minimum in the range).
+
+The report's claim (Part II): AB-2 on 32-bit arithmetic at T = 2 ms against AB-2 on the
+60-bit mainframe at T = 1/32 s; :class:`ClaimResult` gives both errors and their ratio.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ._errormodel import ErrorModel, characteristic_frequency, error_model
+from ._formats import canonical_rounding, get_format
+from ._reference import step_states
+from ._simulate import _matrix, get_integrator, simulate_linear
+
+__all__ = [
+    "error_measure",
+    "Curve",
+    "Optimum",
+    "ClaimCase",
+    "ClaimResult",
+    "WordLengthStudy",
+    "wordlength_study",
+    "DEFAULT_CLAIM",
+]
+
+
+def error_measure(x: np.ndarray, x_ref: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """Per state: mean over k >= 1 of ``|x[k] - x_ref[k]|`` divided by the state's range
+    (``ranges[i]``; a zero range means absolute error). ``x``, ``x_ref``: (N+1, n)."""
+    x = np.asarray(x, dtype=float)
+    x_ref = np.asarray(x_ref, dtype=float)
+    if x.shape != x_ref.shape or x.ndim != 2 or x.shape[0] < 2:
+        raise ValueError(f"x and x_ref must have the same shape (N+1, n) with N >= 1, got {x.shape} and {x_ref.shape}")
+    R = np.asarray(ranges, dtype=float).reshape(-1)
+    R = np.where(R > 0, R, 1.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        e = np.mean(np.abs(x[1:] - x_ref[1:]), axis=0) / R
+    return np.where(np.isfinite(e), e, np.inf)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """Errors of one configuration over the steps: ``state_error[j, i]`` of state i at
+    ``h[j]``; ``error[j]`` the mean over the states."""
+
+    method: str
+    format: str
+    rounding: str
+    h: np.ndarray
+    state_error: np.ndarray
+    error: np.ndarray
+
+    @property
+    def label(self) -> str:
+        return f"{self.method} / {self.format} / {self.rounding}"
+
+
+@dataclass(frozen=True)
+class Optimum:
+    """The least total error of one configuration over the step grid.
+
+    ``interior``: the least error is not at an end of the range (the curve has a
+    minimum). ``rise``: error at the smallest step divided by the least error (1 when
+    the least error is at the smallest step). ``state_h_opt``/``state_error``: the same
+    per state. ``h_cross``: the step where the analytic truncation and round-off lines
+    cross (eqs. 2-9/2-13 with the method's order, the format's unit roundoff in this
+    rounding mode and the report's constant 1/(p+1)!); ``h_model``: the step minimising
+    the model's truncation + median round-off.
+    """
+
+    method: str
+    format: str
+    rounding: str
+    h_opt: float
+    error: float
+    interior: bool
+    rise: float
+    state_h_opt: tuple[float, ...]
+    state_error: tuple[float, ...]
+    h_cross: float
+    h_model: float
+
+
+@dataclass(frozen=True)
+class ClaimCase:
+    method: str
+    format: str
+    rounding: str
+    h: float
+
+
+DEFAULT_CLAIM = {
+    "fast": {"method": "ab2", "format": "binary32", "rounding": "nearest", "h": 0.002},
+    "slow": {"method": "ab2", "format": "sdp47", "rounding": "nearest", "h": 1 / 32},
+}
+
+
+@dataclass(frozen=True)
+class ClaimResult:
+    """The report's comparison: ``ratio = slow_error / fast_error`` (total errors), and
+    per state."""
+
+    fast: ClaimCase
+    slow: ClaimCase
+    fast_error: float
+    slow_error: float
+    ratio: float
+    fast_state_error: tuple[float, ...]
+    slow_state_error: tuple[float, ...]
+    state_ratio: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class WordLengthStudy:
+    """All results of :func:`wordlength_study` (see the module docstring)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    amplitude: float
+    t_final: float
+    h: np.ndarray
+    state_names: tuple[str, ...]
+    ranges: np.ndarray
+    w_c: complex
+    curves: tuple[Curve, ...]
+    optimum: tuple[Optimum, ...]
+    claim: ClaimResult | None
+    seed: int
+    startup: str
+    models: Mapping[tuple[str, str, str], ErrorModel] = field(default_factory=dict)
+
+    def curve(self, method: str, format: str, rounding: str) -> Curve:
+        key = (get_integrator(method).name, get_format(format).name, canonical_rounding(rounding))
+        for c in self.curves:
+            if (c.method, c.format, c.rounding) == key:
+                return c
+        raise ValueError(f"no curve for {key}; the study has {[(c.method, c.format, c.rounding) for c in self.curves]}")
+
+    def best(self, method: str, format: str, rounding: str) -> Optimum:
+        c = self.curve(method, format, rounding)
+        for o in self.optimum:
+            if (o.method, o.format, o.rounding) == (c.method, c.format, c.rounding):
+                return o
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"optimum": [...], "curves": [...], "claim": {...}, ...}``, JSON-ready."""
+        opt = [
+            {
+                "method": o.method,
+                "format": o.format,
+                "rounding": o.rounding,
+                "h_opt": o.h_opt,
+                "error": o.error,
+                "interior": o.interior,
+                "rise": o.rise,
+                "h_cross": o.h_cross,
+                "h_model": o.h_model,
+                "states": {n: {"h_opt": h, "error": e} for n, h, e in zip(self.state_names, o.state_h_opt, o.state_error)},
+            }
+            for o in self.optimum
+        ]
+        curves = [
+            {
+                "method": c.method,
+                "format": c.format,
+                "rounding": c.rounding,
+                "h": c.h.tolist(),
+                "error": c.error.tolist(),
+                "states": {n: c.state_error[:, i].tolist() for i, n in enumerate(self.state_names)},
+            }
+            for c in self.curves
+        ]
+        out: dict[str, Any] = {
+            "optimum": opt,
+            "curves": curves,
+            "w_c": {"re": self.w_c.real, "im": self.w_c.imag, "abs": abs(self.w_c)},
+            "t_final": self.t_final,
+            "states": list(self.state_names),
+            "ranges": self.ranges.tolist(),
+            "error_measure": "mean over k of |x_i(k) - x_i(kT)| / (max x_i - min x_i), averaged over the states",
+        }
+        if self.claim is not None:
+            cl = self.claim
+            out["claim"] = {
+                "fast": vars(cl.fast) | {"error": cl.fast_error},
+                "slow": vars(cl.slow) | {"error": cl.slow_error},
+                "ratio": cl.ratio,
+                "state_ratio": dict(zip(self.state_names, cl.state_ratio)),
+            }
+        return out
+
+
+def _claim_case(spec: Any, what: str) -> ClaimCase:
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"claim.{what} must be a table with method, format, rounding, h")
+    bad = set(spec) - {"method", "format", "rounding", "h"}
+    if bad:
+        raise ValueError(f"claim.{what}: unknown keys {sorted(bad)}; valid: ['format', 'h', 'method', 'rounding']")
+    missing = {"method", "format", "h"} - set(spec)
+    if missing:
+        raise ValueError(f"claim.{what} needs {sorted(missing)}")
+    h = float(spec["h"])
+    if not (math.isfinite(h) and h > 0):
+        raise ValueError(f"claim.{what}.h must be a positive step in seconds, got {spec['h']!r}")
+    return ClaimCase(
+        get_integrator(spec["method"]).name,
+        get_format(spec["format"]).name,
+        canonical_rounding(spec.get("rounding", "nearest")),
+        h,
+    )
+
+
+def _steps_grid(h: Any, h_min: float, h_max: float, n_h: int, t_final: float) -> np.ndarray:
+    if h is not None:
+        try:
+            arr = np.array(sorted(float(v) for v in h))
+        except (TypeError, ValueError):
+            raise ValueError(f"h must be a list of steps in seconds, got {h!r}") from None
+    else:
+        if not (isinstance(n_h, (int, np.integer)) and not isinstance(n_h, bool) and 2 <= n_h <= 1000):
+            raise ValueError(f"n_h must be an integer from 2 to 1000, got {n_h!r}")
+        if not (math.isfinite(h_min) and math.isfinite(h_max) and 0 < h_min < h_max):
+            raise ValueError(f"need 0 < h_min < h_max, got h_min={h_min!r}, h_max={h_max!r}")
+        arr = np.logspace(math.log10(h_min), math.log10(h_max), int(n_h))
+    if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError("the steps h must be positive finite numbers")
+    if arr[-1] > t_final:
+        raise ValueError(f"the largest step {arr[-1]:g} s exceeds t_final = {t_final:g} s")
+    n_max = t_final / arr[0]
+    if n_max > 2e7:
+        raise ValueError(f"the smallest step {arr[0]:g} s needs {n_max:.3g} steps; at most 2e7 are supported")
+    return arr
+
+
+def wordlength_study(
+    A: Any,
+    B: Any,
+    *,
+    amplitude: float = 1.0,
+    t_final: float = 10.0,
+    h: Sequence[float] | None = None,
+    h_min: float = 1e-4,
+    h_max: float = 0.1,
+    n_h: int = 25,
+    formats: Sequence[Any] = ("binary32", "sdp47"),
+    roundings: Sequence[str] = ("nearest", "zero"),
+    methods: Sequence[Any] = ("euler", "ab2"),
+    claim: Mapping[str, Any] | None | bool = True,
+    seed: int = 0,
+    state_names: Sequence[str] | None = None,
+    startup: str = "rk4",
+    progress: Callable[[str, int], Callable[[], None]] | None = None,
+) -> WordLengthStudy:
+    """Run the word-length study (see the module docstring).
+
+    ``h`` (explicit steps) or ``h_min``, ``h_max``, ``n_h`` (log-spaced). Every
+    combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
+    ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
+    or None/False. ``seed`` drives stochastic rounding (each configuration and step gets
+    its own stream). ``progress(description, total)`` returns a callable run once per
+    simulation.
+    """
+    A = _matrix("A", A)
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise ValueError(f"A must be square, got shape {A.shape}")
+    B = _matrix("B", B, rows=n)
+    amp = float(amplitude)
+    if not math.isfinite(amp) or amp == 0:
+        raise ValueError(f"amplitude must be a non-zero finite number, got {amplitude!r}")
+    t_final = float(t_final)
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    hs = _steps_grid(h, h_min, h_max, n_h, t_final)
+    fmts = [get_format(f) for f in formats]
+    rnds = [canonical_rounding(r) for r in roundings]
+    meths = [get_integrator(m) for m in methods]
+    if not fmts or not rnds or not meths:
+        raise ValueError("formats, roundings and methods must each name at least one entry")
+    if state_names is None:
+        names = tuple(f"x{i + 1}" for i in range(n))
+    else:
+        names = tuple(str(s) for s in state_names)
+        if len(names) != n:
+            raise ValueError(f"state_names must name the {n} states, got {len(names)}")
+    if claim is True:
+        claim = DEFAULT_CLAIM
+    cl_fast = cl_slow = None
+    if claim:
+        if not isinstance(claim, Mapping) or set(claim) != {"fast", "slow"}:
+            raise ValueError("claim must be a table with exactly 'fast' and 'slow'")
+        cl_fast = _claim_case(claim["fast"], "fast")
+        cl_slow = _claim_case(claim["slow"], "slow")
+
+    w_c = characteristic_frequency(A)
+    fine = step_states(A, B, amp, t_final / 4000, 4000)
+    ranges = fine.max(axis=0) - fine.min(axis=0)
+
+    configs = [(m, f, r) for m in meths for f in fmts for r in rnds]
+    total = len(configs) * hs.size + (2 if cl_fast else 0)
+    advance = progress("word-length study", total) if progress else (lambda: None)
+
+    ref_cache: dict[tuple[float, int], np.ndarray] = {}
+
+    def ref(T: float, N: int) -> np.ndarray:
+        key = (T, N)
+        if key not in ref_cache:
+            ref_cache[key] = step_states(A, B, amp, T, N)
+        return ref_cache[key]
+
+    def run(m, f, r, T: float, stream: Sequence[int]) -> np.ndarray:
+        N = max(1, int(round(t_final / T)))
+        rng = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
+        sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=rng, startup=startup)
+        return error_measure(sim.x, ref(T, N), ranges)
+
+    curves: list[Curve] = []
+    optima: list[Optimum] = []
+    models: dict[tuple[str, str, str], ErrorModel] = {}
+    for ci, (m, f, r) in enumerate(configs):
+        E = np.empty((hs.size, n))
+        for j, T in enumerate(hs):
+            E[j] = run(m, f, r, float(T), (ci, j))
+            advance()
+        tot = E.mean(axis=1)
+        curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
+        model = error_model(m.order, w_c, u=f.unit_roundoff(r))
+        models[(m.name, f.name, r)] = model
+        j = int(np.argmin(tot))
+        js = np.argmin(E, axis=0)
+        optima.append(
+            Optimum(
+                method=m.name,
+                format=f.name,
+                rounding=r,
+                h_opt=float(hs[j]),
+                error=float(tot[j]),
+                interior=bool(0 < j < hs.size - 1),
+                rise=float(tot[0] / tot[j]) if tot[j] > 0 else 1.0,
+                state_h_opt=tuple(float(hs[k]) for k in js),
+                state_error=tuple(float(E[k, i]) for i, k in enumerate(js)),
+                h_cross=model.h_cross,
+                h_model=model.h_optimum(),
+            )
+        )
+    claim_res = None
+    if cl_fast is not None:
+        e_f = run(get_integrator(cl_fast.method), get_format(cl_fast.format), cl_fast.rounding, cl_fast.h, (10**6, 0))
+        advance()
+        e_s = run(get_integrator(cl_slow.method), get_format(cl_slow.format), cl_slow.rounding, cl_slow.h, (10**6, 1))
+        advance()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sr = np.where(e_f > 0, e_s / e_f, np.inf)
+        tf_, ts_ = float(e_f.mean()), float(e_s.mean())
+        claim_res = ClaimResult(
+            cl_fast, cl_slow, tf_, ts_, ts_ / tf_ if tf_ > 0 else math.inf,
+            tuple(map(float, e_f)), tuple(map(float, e_s)), tuple(map(float, sr)),
+        )
+    return WordLengthStudy(
+        A=A, B=B, amplitude=amp, t_final=t_final, h=hs, state_names=names, ranges=ranges, w_c=w_c,
+        curves=tuple(curves), optimum=tuple(optima), claim=claim_res, seed=int(seed), startup=startup,
+        models=models,
+    )
