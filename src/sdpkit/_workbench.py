@@ -176,9 +176,10 @@ def workbench_sections(res, T_resp: float, T_list: float, ref_method: str = "exa
                 pass
     figs.append(FigureItem("periods", plots.plot_periods(refs, resp, f"{first.label} at several periods, input {s0.label}"),
                            f"{first.label} at several sampling periods"))
-    ms = [m for _, m in models_resp if m.is_siso and m.zeros is not None]
-    figs.append(FigureItem("bode", plots.plot_bode(sys, ms, title=f"Bode plot at T = {T_resp:g} s"),
+    pairs = [(lab, m) for lab, m in models_resp if m.is_siso and m.zeros is not None]
+    ms, labs = [m for _, m in pairs], [lab for lab, _ in pairs]
+    figs.append(FigureItem("bode", plots.plot_bode(sys, ms, title=f"Bode plot at T = {T_resp:g} s", labels=labs),
                            "discrete models against the continuous system, up to Nyquist (dotted)"))
-    figs.append(FigureItem("pzmap", plots.plot_pzmap(ms, title=f"z-plane at T = {T_resp:g} s"), "poles and zeros"))
+    figs.append(FigureItem("pzmap", plots.plot_pzmap(ms, title=f"z-plane at T = {T_resp:g} s", labels=labs), "poles and zeros"))
     secs.append(Section(title=f"Responses at T = {T_resp:g} s", figures=tuple(figs)))
     return secs

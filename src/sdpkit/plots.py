@@ -102,9 +102,12 @@ def plot_error_vs_period(result: SweepResult, input: str | None = None, index: s
     return fig
 
 
-def plot_bode(system: LTISystem, models: Sequence[DiscreteModel], w: Any = None, title: str = "") -> Figure:
+def plot_bode(system: LTISystem, models: Sequence[DiscreteModel], w: Any = None, title: str = "",
+              labels: Sequence[str] | None = None) -> Figure:
     """Bode magnitude and phase of discrete models against the continuous system, up to
-    each model's Nyquist frequency (marked)."""
+    each model's Nyquist frequency (marked). The magnitude axis spans the continuous
+    response +-40 dB, so a zero at z = -1 does not flatten the rest."""
+    labels = list(labels) if labels is not None else [m.method for m in models]
     if w is None:
         Tmin = min(m.T for m in models) if models else 0.1
         pmax = float(np.max(np.abs(system.eigenvalues), initial=1.0))
@@ -115,12 +118,16 @@ def plot_bode(system: LTISystem, models: Sequence[DiscreteModel], w: Any = None,
     h = system.freqresp(w)
     ax.semilogx(w, 20 * np.log10(np.abs(h)), "k-", lw=1.6, label="continuous")
     ax2.semilogx(w, np.unwrap(np.angle(h)) * 180 / np.pi, "k-", lw=1.6)
-    for m in models:
+    mag_c = 20 * np.log10(np.abs(h))
+    for m, lab in zip(models, labels):
         ww = w[w <= np.pi / m.T]
         hd = m.freqresp(ww)
-        line, = ax.semilogx(ww, 20 * np.log10(np.abs(hd)), lw=1, label=f"{m.method} (T = {m.T:g} s)")
+        with np.errstate(divide="ignore"):
+            mag = 20 * np.log10(np.abs(hd))
+        line, = ax.semilogx(ww, mag, lw=1, label=f"{lab} (T = {m.T:g} s)")
         ax2.semilogx(ww, np.unwrap(np.angle(hd)) * 180 / np.pi, lw=1, color=line.get_color())
         ax.axvline(np.pi / m.T, color=line.get_color(), ls=":", lw=0.8)
+    ax.set_ylim(float(np.min(mag_c)) - 40, float(np.max(mag_c)) + 40)
     ax.set_ylabel("magnitude (dB)")
     ax.set_title(title or "frequency response")
     ax.legend(fontsize=8)
@@ -131,16 +138,21 @@ def plot_bode(system: LTISystem, models: Sequence[DiscreteModel], w: Any = None,
     return fig
 
 
-def plot_pzmap(models: Sequence[DiscreteModel], title: str = "") -> Figure:
+def plot_pzmap(models: Sequence[DiscreteModel], title: str = "", labels: Sequence[str] | None = None) -> Figure:
     """Poles (x) and zeros (o) of discrete models in the z-plane, with the unit circle."""
+    labels = list(labels) if labels is not None else [m.method for m in models]
     fig = _fig(5.5, 5.5)
     ax = fig.subplots()
     th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
-    for m in models:
-        line, = ax.plot(np.real(m.poles), np.imag(m.poles), "x", ms=7, label=f"{m.method} poles")
+    for m, lab in zip(models, labels):
+        line, = ax.plot(np.real(m.poles), np.imag(m.poles), "x", ms=7, label=f"{lab} poles")
         if m.zeros is not None and len(m.zeros):
-            ax.plot(np.real(m.zeros), np.imag(m.zeros), "o", mfc="none", color=line.get_color(), label=f"{m.method} zeros")
+            ax.plot(np.real(m.zeros), np.imag(m.zeros), "o", mfc="none", color=line.get_color(), label=f"{lab} zeros")
+    lim = max(1.2, min(3.0, 1.1 * max((float(np.max(np.abs(np.concatenate([m.poles, m.zeros if m.zeros is not None else []])),
+                                                        initial=0)) for m in models), default=1.0)))
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
     ax.axhline(0, color="0.7", lw=0.5)
     ax.axvline(0, color="0.7", lw=0.5)

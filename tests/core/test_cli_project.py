@@ -99,3 +99,38 @@ def test_project_errors(tmp_path):
         run_project(p, tmp_path / "o")
     with pytest.raises(ProjectError, match="does not exist"):
         run_project(tmp_path / "missing.toml", tmp_path / "o")
+
+
+def test_discrete_model_interop_roundtrip():
+    control = pytest.importorskip("control")
+    import scipy.signal as sig
+
+    m = sd.discretize(sd.tf([1.0, 2.0], [1.0, 3.0, 2.5]), 0.1, "tustin")
+    w = np.linspace(0.1, 10, 7)
+    d = m.to_scipy()
+    _, h = sig.dfreqresp(d, w * 0.1)
+    np.testing.assert_allclose(h, m.freqresp(w), rtol=1e-10)
+    c = m.to_control()
+    assert c.dt == 0.1
+    np.testing.assert_allclose(np.squeeze(c(np.exp(1j * w * 0.1))), m.freqresp(w), rtol=1e-10)
+
+
+def test_project_with_csv_input(tmp_path):
+    t = np.arange(0, 5.01, 0.05)
+    (tmp_path / "u.csv").write_text("t,u\n" + "\n".join(f"{a},{np.sin(a)}" for a in t))
+    proj = tmp_path / "p.toml"
+    proj.write_text("""
+[system]
+num = [1.0]
+den = [1.0, 1.0]
+[study]
+methods = ["zoh", "foh"]
+periods = [0.05, 0.1]
+inputs = [{kind = "csv", path = "u.csv"}]
+t_final = 5.0
+""")
+    files = run_project(proj, tmp_path / "out")
+    data = json.loads(files["results.json"].read_text())
+    foh = [r for r in data["records"] if r["method"] == "foh"]
+    # foh is ramp invariant: exact for a piecewise-linear input whose breakpoints are samples
+    assert all(r["value"] < 1e-20 for r in foh if abs(r["T"] - 0.05) < 1e-12)

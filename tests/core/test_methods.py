@@ -358,3 +358,22 @@ def test_registry_listing():
         assert n in names
     assert sd.get_method("bilinear").name == "tustin"
     assert sd.get_method("schneider3").name == "am3"
+
+
+def test_mimo_state_space_discretize_and_simulate():
+    """MIMO state space: zoh against scipy, simulation with one signal per input."""
+    A = np.array([[-1.0, 0.5], [-0.3, -2.0]])
+    B = np.array([[1.0, 0.0], [0.5, 1.0]])
+    C = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    s = sd.ss(A, B, C)
+    d = sd.discretize(s, 0.1, "zoh")
+    ad, bd, *_ = sig.cont2discrete((A, B, C, np.zeros((3, 2))), 0.1, method="zoh")
+    np.testing.assert_allclose(d.A, ad, rtol=1e-12)
+    np.testing.assert_allclose(d.B, bd, rtol=1e-12)
+    r = d.simulate([sd.step(), sd.sine(1.0, 2.0)], 5.0)
+    ref = sd.reference(s, [sd.step(), sd.step(0.0)], T=0.1, t_final=5.0)
+    assert r.y.shape == (51, 3) and ref.y.shape == (51, 3)
+    r1 = d.simulate([sd.step(), sd.step(0.0)], 5.0)
+    np.testing.assert_allclose(r1.y, ref.y, atol=1e-12)  # zoh is step invariant, also MIMO
+    with pytest.raises(ValueError, match="SISO"):
+        sd.discretize(s, 0.1, "matched")
