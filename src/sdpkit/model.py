@@ -293,7 +293,7 @@ class DiscreteModel:
             U = np.column_stack([s(t) for s in sigs])
         else:
             sigs = None
-            U = np.asarray(u, dtype=float)
+            U = np.ascontiguousarray(u, dtype=float)
             if U.ndim == 1:
                 U = U.reshape(-1, 1)
             if U.ndim != 2 or U.shape[1] != m:
@@ -319,7 +319,7 @@ class DiscreteModel:
                         Us[:, 1 + j, i] = np.interp(idx, np.arange(U.shape[0]), U[:, i])
             Y, X, bad = kernels.ss_filter_stages(self.A, Bs, self.C, self.D, Us, x0v)
         elif self.is_siso and not states and x0 is None and self.zeros is not None and U.shape[0] >= SOS_MIN_SAMPLES:
-            y, bad = kernels.sos_filter(np.ascontiguousarray(self.sos), np.ascontiguousarray(U[:, 0]))
+            y, bad = kernels.sos_filter(np.ascontiguousarray(self.sos), U.reshape(-1))
             Y, X = y.reshape(-1, 1), None
         else:
             Y, X, bad = kernels.ss_filter(self.A, self.B, self.C, self.D, np.ascontiguousarray(U), x0v)
