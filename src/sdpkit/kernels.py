@@ -49,51 +49,6 @@ def sos_filter(sos, u):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
-def ss_filter(A, B, C, D, U, x0):  # pragma: no cover - compiled
-    """``x(k+1) = A x(k) + B u(k), y(k) = C x(k) + D u(k)``; U is (N, m). Returns (Y, X, bad)."""
-    N = U.shape[0]
-    n = A.shape[0]
-    m = B.shape[1]
-    p = C.shape[0]
-    Y = np.empty((N, p))
-    X = np.empty((N, n))
-    x = x0.copy()
-    xn = np.empty(n)
-    bad = -1
-    for k in range(N):
-        for i in range(n):
-            X[k, i] = x[i]
-        for i in range(p):
-            acc = 0.0
-            for j in range(n):
-                acc += C[i, j] * x[j]
-            for j in range(m):
-                acc += D[i, j] * U[k, j]
-            Y[k, i] = acc
-        ok = True
-        for i in range(n):
-            acc = 0.0
-            for j in range(n):
-                acc += A[i, j] * x[j]
-            for j in range(m):
-                acc += B[i, j] * U[k, j]
-            xn[i] = acc
-            if not (abs(acc) <= LIMIT):
-                ok = False
-        for i in range(n):
-            x[i] = xn[i]
-        if not ok:
-            bad = k + 1
-            for kk in range(k + 1, N):
-                for i in range(p):
-                    Y[kk, i] = np.nan
-                for i in range(n):
-                    X[kk, i] = np.nan
-            break
-    return Y, X, bad
-
-
-@njit(cache=True, fastmath=False)
 def ss_filter_stages(A, Bs, C, D, Us, x0):  # pragma: no cover - compiled
     """Like :func:`ss_filter` with inputs at several offsets per step.
 
@@ -142,3 +97,17 @@ def ss_filter_stages(A, Bs, C, D, Us, x0):  # pragma: no cover - compiled
                     X[kk, i] = np.nan
             break
     return Y, X, bad
+
+
+@njit(cache=True, fastmath=False)
+def ss_filter(A, B, C, D, U, x0):  # pragma: no cover - compiled
+    """``x(k+1) = A x(k) + B u(k), y(k) = C x(k) + D u(k)``; U is (N, m). Returns (Y, X, bad)."""
+    N, m = U.shape
+    Us = np.empty((N, 2, m))
+    for k in range(N):
+        for j in range(m):
+            Us[k, 0, j] = U[k, j]
+            Us[k, 1, j] = U[k, j]
+    Bs = np.empty((1, B.shape[0], m))
+    Bs[0] = B
+    return ss_filter_stages(A, Bs, C, D, Us, x0)

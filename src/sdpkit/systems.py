@@ -25,25 +25,12 @@ import scipy.linalg as sla
 __all__ = ["LTISystem", "tf", "zpk", "ss", "as_system"]
 
 
-def _as_real_vector(x: Any, what: str) -> np.ndarray:
+def _as_vector(x: Any, what: str, dtype: type) -> np.ndarray:
+    kind = "real numbers" if dtype is float else "numbers"
     try:
-        a = np.asarray(x, dtype=float)
+        a = np.asarray(x, dtype=dtype)
     except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a sequence of real numbers, got {x!r}") from None
-    if a.ndim == 0:
-        a = a.reshape(1)
-    if a.ndim != 1:
-        raise ValueError(f"{what} must be one-dimensional, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} contains non-finite values (inf or nan): {a.tolist()}")
-    return a
-
-
-def _as_complex_vector(x: Any, what: str) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=complex)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a sequence of numbers, got {x!r}") from None
+        raise TypeError(f"{what} must be a sequence of {kind}, got {x!r}") from None
     if a.ndim == 0:
         a = a.reshape(1)
     if a.ndim != 1:
@@ -51,6 +38,14 @@ def _as_complex_vector(x: Any, what: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{what} contains non-finite values (inf or nan)")
     return a
+
+
+def _as_real_vector(x: Any, what: str) -> np.ndarray:
+    return _as_vector(x, what, float)
+
+
+def _as_complex_vector(x: Any, what: str) -> np.ndarray:
+    return _as_vector(x, what, complex)
 
 
 def _as_matrix(x: Any, what: str, shape: tuple[int | None, int | None]) -> np.ndarray:
