@@ -10,6 +10,7 @@
 from .cascade import Cascade, CascadeGrid, steady_state_target
 from .fo import FOResult, at_period, default_pole_radius, fo, frequency_error, frequency_grid
 from .optimizers import OPTIMIZERS, OptimizeResult, minimize
+from .td import LinearProblem, Ranking, TDDesign, TDResult, Zone, evaluate_model, linear_problem, ranking, td, td_model, zone  # noqa: F401
 
 __all__ = [
     "fo",

@@ -37,16 +37,27 @@ from ._fo_kernels import fo_cost_grad
 from .cascade import Cascade, steady_state_target
 from .optimizers import OPTIMIZERS, minimize
 
-__all__ = ["fo", "FOResult", "frequency_grid", "frequency_error", "at_period", "DEFAULT_STARTS", "DEFAULT_HOPS",
+__all__ = ["fo", "FOResult", "frequency_grid", "frequency_error", "at_period", "compare_responses", "ModelResponse",
+           "DEFAULT_STARTS", "DEFAULT_HOPS", "DEFAULT_MAX_STARTS",
            "default_pole_radius", "DEFAULT_GRID_COUNT"]
 
 #: number of starts of the multi-start search (one informed, the rest random)
 DEFAULT_STARTS = 8
 #: number of hops: restarts from random perturbations of the best point so far
 DEFAULT_HOPS = 8
+#: the search goes on (random starts and hops in turn) until the best point has been
+#: reached by ``confirm`` runs or this many runs in all
+DEFAULT_MAX_STARTS = 48
+#: first-order optimality test: max_j |projected dE/dtheta_j| max(1, |theta_j|) <= CONVERGENCE * E
+#: (a change of 1% of any parameter changes E by at most about 1e-4 of itself, to first order)
+CONVERGENCE = 1e-2
+#: ... or below this fraction of sum v |H|^2 (the error of the zero model): fits so close
+#: that the gradient is at the resolution of the evaluation
+GRADIENT_FLOOR = 1e-9
 #: points of the default grid (the report's 20 points, 0.035..0.7 of the Nyquist frequency)
 DEFAULT_GRID_COUNT = 20
 _INIT = ("informed", "random")
+_SEARCH = ("full", "projected")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -177,7 +188,13 @@ class FOResult:
     ``denominator_factors`` the free factors as ascending ``z^-1`` coefficients;
     ``zeros``/``poles`` the z-plane roots of ``model``; ``cost`` is E at the optimum;
     ``iterations``/``history`` belong to the best start (``history``: E per iteration);
-    ``start_costs`` holds the final E of every start, ``evaluations`` counts all of them.
+    ``start_costs`` holds the final E of every start and hop, ``evaluations`` counts the
+    evaluations of E and its gradient over all of them; ``gradient_norm`` is the largest
+    entry of the projected gradient ``|dE/dtheta_j| max(1, |theta_j|)`` at the result (bounds
+    that are active left out); ``converged`` means that ``gradient_norm <= 1e-2 E`` (or
+    ``<= 1e-9 sum v|H|^2`` for nearly exact fits; :data:`CONVERGENCE`, :data:`GRADIENT_FLOOR`:
+    first-order optimality relative to the error) or that the final optimizer stopped on
+    its own convergence test (``message`` says which).
     """
 
     model: DiscreteModel
@@ -315,6 +332,10 @@ class _Objective:
                       float(self.grid.fixed_one), np.ascontiguousarray(self.grid.x),
                       np.ascontiguousarray(self.grid.fixed, dtype=complex), self.H, self.v)
         self._g = np.zeros(cascade.n_params)
+        x = self.grid.x
+        self.powers = x[:, None] ** np.arange(cascade.n_zeros + 1)[None, :]
+        self.sqrt_v = np.sqrt(self.v)
+        self.h_real = np.concatenate([self.sqrt_v * self.H.real, self.sqrt_v * self.H.imag])
 
     def cost(self, theta: np.ndarray) -> float:
         """E (unscaled), no gradient."""
@@ -323,6 +344,21 @@ class _Objective:
         e = self.grid.evaluate(theta) - self.H
         E = float(np.sum(self.v * (e.real**2 + e.imag**2)))
         return E if math.isfinite(E) else math.inf
+
+    def residuals(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals ``r`` (real and imaginary parts of ``sqrt(v scale) (Hd - H)``, so that
+        ``r @ r`` is the scaled E) and their Jacobian (2M, P), for Gauss-Newton."""
+        self.nfev += 1
+        Hd, J = self.grid.evaluate(theta, grad=True)
+        sw = self.sqrt_v * math.sqrt(self.scale)
+        e = sw * (Hd - self.H)
+        Jw = J * sw[None, :]
+        r = np.concatenate([e.real, e.imag])
+        Jr = np.vstack([Jw.real.T, Jw.imag.T])
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(Jr))):
+            r = np.full_like(r, 1e150)
+            Jr = np.zeros_like(Jr)
+        return r, Jr
 
     def __call__(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
         """(scaled E, scaled gradient)."""
@@ -339,57 +375,109 @@ class _Objective:
         return E * self.scale, g * self.scale
 
 
-def _fit_numerator(cascade: Cascade, theta: np.ndarray, obj: _Objective, min_phase: bool) -> np.ndarray:
-    """``theta`` with its numerator (and free gain) from a linear least-squares fit for the
-    poles in ``theta`` (under the steady-state condition). Returns ``theta`` unchanged
-    if the fit is singular."""
+def _ls_numerator(cascade: Cascade, theta: np.ndarray, obj: "_Objective", grad: bool = False):
+    """Least-squares numerator for the poles in ``theta`` (steady-state rule as a linear
+    constraint ``sum b_k = c``): ``b`` (ascending ``z^-1``, ``b[0] = A``), and with
+    ``grad`` also ``(E, dE/dpoles)`` of the projected error (scaled by ``obj.scale``).
+
+    The numerator enters ``Hd = Q(x) sum_k b_k x^k`` linearly (``Q`` = fixed factors over
+    the free denominator), so for fixed poles the best ``b`` solves a linear least-squares
+    problem; with ``b_0 = c - sum_{k>0} b_k`` it is unconstrained in ``b_1..b_NZ'``, and at
+    its solution ``dE/db = 0``: the derivative of the projected error with respect to a
+    pole parameter is the partial derivative at fixed ``b_1..b_NZ'`` (Danskin), i.e.
+    ``dHd/dtheta = -Hd (c1' x + c2' x^2)/F(x) + Q dc/dtheta`` with
+    ``dc/dtheta = c (c1' + c2')/F(1)``.
+    Returns None when the fit is singular or not finite.
+    """
     nzf = cascade.n_free_zeros
-    if nzf == 0 and cascade.gain != "free":
-        return theta
-    c1, c2, _, _ = cascade.factor_coefficients(theta)
+    c1, c2, d1, d2 = cascade.factor_coefficients(theta)
     den_f = cascade._sign < 0
-    x = obj.grid.x
-    F = 1.0 + c1[den_f, None] * x + c2[den_f, None] * obj.grid.x2
+    x, x2 = obj.grid.x, obj.grid.x2
+    F = 1.0 + c1[den_f, None] * x + c2[den_f, None] * x2
     Dx = np.prod(F, axis=0) if den_f.any() else np.ones_like(x)
     Q = obj.grid.fixed / Dx
-    Mc = Q[:, None] * x[:, None] ** np.arange(nzf + 1)[None, :]     # (M, NZ'+1)
-    sw = np.sqrt(obj.v)
-    Mr = np.vstack([sw[:, None] * Mc.real, sw[:, None] * Mc.imag])
-    hr = np.concatenate([sw * obj.H.real, sw * obj.H.imag])
+    Vc = Q[:, None] * obj.powers[:, : nzf + 1]                    # (M, NZ'+1)
+    sw = obj.sqrt_v
+    Vr = np.vstack([sw[:, None] * Vc.real, sw[:, None] * Vc.imag])
+    hr = obj.h_real
+    free = cascade.gain == "free"
     try:
-        if cascade.gain == "free":
-            bvec = np.linalg.lstsq(Mr, hr, rcond=None)[0]
+        if free:
+            bvec = np.linalg.lstsq(Vr, hr, rcond=None)[0]
+            csum = 0.0
         else:
-            D1 = float(np.prod(1.0 + c1[den_f] + c2[den_f])) if den_f.any() else 1.0
-            csum = cascade.steady_state * D1 / obj.grid.fixed_one
-            Mred = Mr[:, 1:] - Mr[:, :1]
-            rhs = hr - Mr[:, 0] * csum
-            tail = np.linalg.lstsq(Mred, rhs, rcond=None)[0] if nzf else np.zeros(0)
+            F1 = 1.0 + c1[den_f] + c2[den_f]
+            csum = cascade.steady_state * float(np.prod(F1)) / obj.grid.fixed_one
+            if nzf:
+                Vred = Vr[:, 1:] - Vr[:, :1]
+                tail = np.linalg.lstsq(Vred, hr - Vr[:, 0] * csum, rcond=None)[0]
+            else:
+                tail = np.zeros(0)
             bvec = np.concatenate([[csum - tail.sum()], tail])
     except np.linalg.LinAlgError:
-        return theta
+        return None
     if not np.all(np.isfinite(bvec)):
-        return theta
-    big = float(np.max(np.abs(bvec)))
+        return None
+    if not grad:
+        return bvec
+    Hd = Vc @ bvec
+    e = Hd - obj.H
+    E = float(np.sum(obj.v * (e.real**2 + e.imag**2)))
+    nzp = nzf + (0 if not free else 0)
+    P = cascade.n_params
+    idx = np.arange(nzp, P - (1 if free else 0))          # pole parameters
+    fj = cascade._pfactor[idx]
+    # position of each factor among the denominator factors
+    den_pos = np.cumsum(den_f) - 1
+    Fj = F[den_pos[fj]]
+    dH = -Hd[None, :] * (d1[idx, None] * x + d2[idx, None] * x2) / Fj
+    if not free:
+        F1j = 1.0 + c1[fj] + c2[fj]
+        dH = dH + Q[None, :] * (csum * (d1[idx] + d2[idx]) / F1j)[:, None]
+    g = 2.0 * np.real(dH @ (obj.v * np.conj(e)))
+    if not (math.isfinite(E) and np.all(np.isfinite(g))):
+        return None
+    return bvec, E * obj.scale, g * obj.scale
+
+
+def _numerator_params(cascade: Cascade, theta: np.ndarray, bvec: np.ndarray, min_phase: bool) -> np.ndarray | None:
+    """``theta`` with the numerator ``b`` (ascending ``z^-1``) in cascade form."""
+    nzf = cascade.n_free_zeros
+    th = np.array(theta, float)
+    if cascade.gain == "free":
+        th[-1] = float(bvec[0])
+    if nzf == 0:
+        return th
+    b = np.array(bvec, float)
+    big = float(np.max(np.abs(b)))
     if big == 0:
-        return theta
-    if abs(bvec[0]) < 1e-6 * big:
-        bvec[0] = math.copysign(1e-6 * big, bvec[0] if bvec[0] != 0 else 1.0)
-    zeros = np.roots(bvec) if nzf else np.zeros(0, complex)
+        return None
+    if abs(b[0]) < 1e-6 * big:
+        b[0] = math.copysign(1e-6 * big, b[0] if b[0] != 0 else 1.0)
+    zeros = np.roots(b)
     if len(zeros) != nzf:  # pragma: no cover - leading coefficient kept nonzero above
-        return theta
-    if min_phase and nzf:
+        return None
+    if min_phase:
         zeros = np.where(np.abs(zeros) > 1, 1 / np.conj(zeros), zeros)
         zeros = np.where(np.abs(zeros) > 0.98, 0.98 * zeros / np.maximum(np.abs(zeros), 1e-300), zeros)
     try:
         zeros = pair_conjugates(zeros, "zeros", tol=1e-7)
     except ValueError:
-        return theta
-    th = np.array(theta, float)
+        return None
     th[:nzf] = cascade.zero_params(zeros)
-    if cascade.gain == "free":
-        th[-1] = float(bvec[0])
     return cascade.clip(th)
+
+
+def _fit_numerator(cascade: Cascade, theta: np.ndarray, obj: "_Objective", min_phase: bool) -> np.ndarray:
+    """``theta`` with its numerator (and free gain) from the least-squares fit for its
+    poles; ``theta`` unchanged where the fit fails."""
+    if cascade.n_free_zeros == 0 and cascade.gain != "free":
+        return theta
+    b = _ls_numerator(cascade, theta, obj)
+    if b is None:
+        return theta
+    th = _numerator_params(cascade, theta, b, min_phase)
+    return theta if th is None else th
 
 
 def _informed_poles(cascade: Cascade, system: LTISystem, T: float, fixed: np.ndarray) -> np.ndarray:
@@ -433,37 +521,48 @@ def _informed_poles(cascade: Cascade, system: LTISystem, T: float, fixed: np.nda
 
 class _PoleObjective:
     """E as a function of the free poles alone, the numerator fitted by linear least
-    squares for every pole set (variable projection, Golub and Pereyra 1973). At the
-    fitted numerator dE/dzeros = 0, so dE*/dpoles is the pole part of the full gradient
-    (Danskin): the same analytic gradient, in fewer, better-conditioned variables."""
+    squares for every pole set (variable projection, Golub and Pereyra 1973); see
+    :func:`_ls_numerator` for the gradient. Fewer, better-conditioned variables and
+    fewer local minima than the full problem; its optimum is polished in the full eq. 1-2
+    parameters afterwards."""
 
-    def __init__(self, obj: _Objective, cascade: Cascade) -> None:
+    def __init__(self, obj: "_Objective", cascade: Cascade) -> None:
         self.obj = obj
         self.cascade = cascade
+        if cascade.gain != "steady-state":
+            raise ValueError("the pole-only objective needs the steady-state gain rule")
         self.nz = cascade.n_free_zeros
         self._th = np.zeros(cascade.n_params)
 
-    def full(self, tp: np.ndarray) -> np.ndarray:
+    def _theta(self, tp: np.ndarray) -> np.ndarray:
         th = self._th.copy()
         th[self.nz:] = tp
-        return _fit_numerator(self.cascade, self.cascade.clip(th), self.obj, False)
+        return th
+
+    def full(self, tp: np.ndarray) -> np.ndarray:
+        """The full ``theta`` (numerator in cascade form) for the poles ``tp``."""
+        return _fit_numerator(self.cascade, self.cascade.clip(self._theta(tp)), self.obj, False)
 
     def __call__(self, tp: np.ndarray) -> tuple[float, np.ndarray]:
-        th = self.full(tp)
-        f, g = self.obj(np.ascontiguousarray(th))
-        return f, g[self.nz:]
+        self.obj.nfev += 1
+        r = _ls_numerator(self.cascade, self._theta(np.asarray(tp, float)), self.obj, grad=True)
+        if r is None:
+            return math.inf, np.zeros(len(tp))
+        return r[1], r[2]
 
 
 def _projected_gradient(obj: _Objective, cascade: Cascade, theta: np.ndarray) -> float:
-    """Largest entry of the scaled gradient that points into the feasible box."""
+    """Largest entry of the scaled projected gradient (components pushing against an
+    active bound left out), each multiplied by ``max(1, |theta_j|)``."""
     if cascade.n_params == 0:
         return 0.0
     f, g = obj(np.ascontiguousarray(theta, dtype=float))
     if not math.isfinite(f):
         return math.inf
-    at_lo = theta <= cascade.lower + 1e-12 * np.maximum(1.0, np.abs(cascade.lower))
-    at_hi = theta >= cascade.upper - 1e-12 * np.maximum(1.0, np.abs(cascade.upper))
-    pg = np.where((at_lo & (g > 0)) | (at_hi & (g < 0)), 0.0, g)
+    with np.errstate(invalid="ignore"):
+        at_lo = theta <= cascade.lower + 1e-12 * np.maximum(1.0, np.abs(cascade.lower))
+        at_hi = theta >= cascade.upper - 1e-12 * np.maximum(1.0, np.abs(cascade.upper))
+    pg = np.where((at_lo & (g > 0)) | (at_hi & (g < 0)), 0.0, g) * np.maximum(1.0, np.abs(theta))
     return float(np.max(np.abs(pg)))
 
 
@@ -494,9 +593,14 @@ def fo(
     exact_poles: bool = False,
     min_phase: bool = False,
     optimizer: str = "lbfgsb",
+    polish: str | None = None,
     starts: int = DEFAULT_STARTS,
     hops: int = DEFAULT_HOPS,
-    hop_scale: float = 0.1,
+    max_starts: int = DEFAULT_MAX_STARTS,
+    confirm: int = 3,
+    max_restarts: int = 10,
+    hop_scale: float = 0.25,
+    search: str = "full",
     seed: int | np.random.Generator | None = 0,
     init: str = "informed",
     max_iter: int = 1000,
@@ -523,22 +627,53 @@ def fo(
         poles (NP above the system's order) stay free inside ``r``.
     min_phase : keep every free zero in ``|z| <= 1``.
     optimizer : ``"lbfgsb"`` (default), ``"dfp"`` (the report's Fletcher-Powell),
-        ``"bfgs"`` or ``"slsqp"`` (see :mod:`sdpkit.design.optimizers`).
+        ``"bfgs"``, ``"slsqp"`` or ``"trf"`` (Gauss-Newton trust region on the residuals;
+        see :mod:`sdpkit.design.optimizers`), for every local run.
+    polish : the optimizer of the final polish (default: ``optimizer``; with the default
+        ``"lbfgsb"``, a ``"trf"`` polish follows where L-BFGS-B stops short of the
+        first-order test).
     starts : number of starts (>= 1): the informed one and random ones (poles uniform in
         their box, numerator fitted by least squares).
     hops : further starts from random perturbations of the best point so far (normal,
-        ``hop_scale`` times each bounded parameter's range); the best of all is polished
-        in the full parameters and kept.
+        ``hop_scale`` times each bounded parameter's range).
+    max_starts, confirm : after ``starts + hops`` runs the search goes on, random starts and
+        hops in turn, until ``confirm`` runs have reached the best point (within 1e-6
+        relative) or ``max_starts`` runs in all. The best of all is polished in the full
+        parameters and kept.
     seed : seed or ``numpy.random.Generator`` for the random starts and hops.
     init : ``"informed"`` (first start from the mapped poles, default) or ``"random"``
         (every start random).
-    max_iter, gtol, ftol : per-start limits of the optimizer (on E scaled to 1 at the
+    max_iter, gtol, ftol : per-run limits of the optimizer (on E scaled to 1 at the
         informed start).
+    max_restarts : restarts of the final polish while it stops short of
+        ``gradient_norm <= 1e-2 E`` and still improves.
 
     The gain follows the steady-state condition (:func:`~.cascade.steady_state_target`):
     the discrete DC gain equals the continuous one; with ``m`` integrators the model
     keeps ``m`` poles at ``z = 1`` and matches ``lim_{s->0} s^m H(s)``.
     """
+    with _single_threaded_blas():
+        return _fo(system, T, zeros, poles, complex_poles, grid=grid, weights=weights, pole_radius=pole_radius,
+                   exact_poles=exact_poles, min_phase=min_phase, optimizer=optimizer, polish=polish,
+                   starts=starts, hops=hops,
+                   max_starts=max_starts, confirm=confirm, max_restarts=max_restarts, hop_scale=hop_scale, search=search, seed=seed, init=init, max_iter=max_iter, gtol=gtol, ftol=ftol)
+
+
+def _single_threaded_blas():
+    """BLAS limited to one thread while the design runs (threadpoolctl, when installed):
+    the optimizers make thousands of tiny BLAS calls, which multithreaded OpenBLAS
+    slows down several times; the previous setting is restored afterwards."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _fo(system, T, zeros, poles, complex_poles, *, grid, weights, pole_radius, exact_poles, min_phase, optimizer,
+        polish, starts, hops, max_starts, confirm, max_restarts, hop_scale, search, seed, init, max_iter, gtol, ftol) -> FOResult:
     t0 = time.perf_counter()
     sys = as_system(system)
     if not sys.is_siso:
@@ -564,12 +699,21 @@ def fo(
     hops = _count_arg(hops, "hops")
     if hops is None:
         raise ValueError("hops must be a whole number >= 0, got None")
+    max_starts = _count_arg(max_starts, "max_starts")
+    confirm = _count_arg(confirm, "confirm")
+    if max_starts is None or confirm is None or confirm < 1:
+        raise ValueError(f"max_starts and confirm must be whole numbers >= 1, got {max_starts!r} and {confirm!r}")
     try:
         hop_scale = float(hop_scale)
     except (TypeError, ValueError):
         raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}") from None
     if not (math.isfinite(hop_scale) and hop_scale > 0):
         raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}")
+    polish_key = opt_key if polish is None else str(polish).strip().lower().replace("-", "")
+    if polish_key not in OPTIMIZERS:
+        raise ValueError(f"polish must be None or one of {', '.join(OPTIMIZERS)}, got {polish!r}")
+    if search not in _SEARCH:
+        raise ValueError(f"search must be one of {', '.join(_SEARCH)}, got {search!r}")
     if init not in _INIT:
         raise ValueError(f"init must be one of {', '.join(_INIT)}, got {init!r}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
@@ -617,7 +761,7 @@ def fo(
     obj = _Objective(cascade, w, H, v, T)
 
     # ---- global search: starts and hops in pole space, then a polish of the best -----------
-    reduced = not min_phase and cascade.n_free_poles > 0
+    reduced = search == "projected" and not min_phase and cascade.n_free_poles > 0
     red = _PoleObjective(obj, cascade) if reduced else None
     nzf = cascade.n_free_zeros
     lo, hi = cascade.lower, cascade.upper
@@ -627,7 +771,7 @@ def fo(
 
     first: list[np.ndarray] = []
     if init == "informed":
-        first.append(prepare(cascade.from_roots(np.zeros(nzf), _informed_poles(cascade, sys, T, fixed), margin=0.02)))
+        first.append(prepare(cascade.from_roots(np.zeros(nzf), _informed_poles(cascade, sys, T, fixed), margin=1e-3)))
     while len(first) < starts:
         first.append(prepare(cascade.random(rng)))
     E0 = [obj.cost(x) for x in first]
@@ -644,7 +788,8 @@ def fo(
             res = minimize(red, x0[nzf:], cascade.bounds[nzf:], opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
             th = red.full(res.x)
         else:
-            res = minimize(obj, x0, cascade.bounds, opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
+            res = minimize(obj, x0, cascade.bounds, opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol,
+                           residuals=obj.residuals)
             th = cascade.clip(res.x)
         E = obj.cost(th)
         return (E if math.isfinite(E) else math.inf), th, res
@@ -652,31 +797,68 @@ def fo(
     for x0 in first:
         runs.append(local(x0))
     span = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
-    for _ in range(hops if P else 0):
+
+    def hop() -> tuple[float, np.ndarray, Any]:
         bE, bth, _ = min(runs, key=lambda r: r[0])
         step = rng.normal(0.0, hop_scale, P) * span
-        step[:nzf] = 0.0 if reduced else step[:nzf]
-        runs.append(local(prepare(cascade.clip(bth + step, 0.005))))
+        if reduced:
+            step[:nzf] = 0.0
+        return local(prepare(cascade.clip(bth + step, 0.005)))
+
+    def confirmed() -> bool:
+        bE = min(r[0] for r in runs)
+        return sum(r[0] <= bE * (1 + 1e-6) + 1e-300 for r in runs) >= confirm
+
+    if P:
+        for _ in range(hops):
+            runs.append(hop())
+        # keep searching (random starts and hops in turn) until the best point has been
+        # reached by `confirm` runs, or `max_starts` runs in all
+        k = 0
+        while len(runs) < max_starts and not confirmed():
+            runs.append(local(prepare(cascade.random(rng))) if k % 2 == 0 else hop())
+            k += 1
     bE, bth, bres = min(runs, key=lambda r: r[0])
     if not math.isfinite(bE):
         raise ValueError("fo: no start reached a finite error; check the grid and the model orders")
-    # polish in the full eq. 1-2 parameters (zeros and poles together)
+    # polish in the full eq. 1-2 parameters (zeros and poles together), restarting the
+    # optimizer (fresh curvature estimate) while it stops short of first-order optimality
+    polished: list[Any] = []
+    E_zero = float(np.sum(v * np.abs(H) ** 2))
     if P:
-        pres = minimize(obj, bth, cascade.bounds, opt_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
-        pth = cascade.clip(pres.x)
-        pE = obj.cost(pth)
-        if pE <= bE:
-            bE, bth = pE, pth
-    else:
-        pres = None
+        for _ in range(1 + max_restarts):
+            pres = minimize(obj, bth, cascade.bounds, polish_key, max_iter=max_iter, gtol=gtol, ftol=ftol,
+                            residuals=obj.residuals)
+            polished.append(pres)
+            pth = cascade.clip(pres.x)
+            pE = obj.cost(pth)
+            improved = pE < bE * (1 - 1e-12)
+            if pE <= bE:
+                bE, bth = pE, pth
+            pg = _projected_gradient(obj, cascade, bth) / obj.scale
+            if pg <= CONVERGENCE * bE + GRADIENT_FLOOR * E_zero or not improved:
+                break
+        if polish is None and polish_key == "lbfgsb" and pg > CONVERGENCE * bE + GRADIENT_FLOOR * E_zero:
+            # E is a sum of squares: where the quasi-Newton polish stalls (nearly exact or
+            # nearly singular fits), a Gauss-Newton trust-region polish usually finishes it
+            pres = minimize(obj, bth, cascade.bounds, "trf", max_iter=50 * P, gtol=gtol, ftol=ftol,
+                            residuals=obj.residuals)
+            polished.append(pres)
+            pth = cascade.clip(pres.x)
+            pE = obj.cost(pth)
+            if pE <= bE:
+                bE, bth = pE, pth
     x, E = cascade.canonical(bth), bE
-    pg = _projected_gradient(obj, cascade, x)
+    pg = _projected_gradient(obj, cascade, x) / obj.scale
+    pres = polished[-1] if polished else None
     hist = list(bres.history) if bres is not None else []
-    if pres is not None:
-        hist += list(pres.history[1:])
+    for pr in polished:
+        hist += list(pr.history[1:])
     history = tuple(h / obj.scale for h in hist) if hist else (E,)
-    iterations = (bres.nit if bres is not None else 0) + (pres.nit if pres is not None else 0)
-    converged = pres is None or pres.converged or pg <= 1e-6
+    iterations = (bres.nit if bres is not None else 0) + sum(pr.nit for pr in polished)
+    # first-order optimality relative to the error (the optimizers' own stopping tests
+    # are on reductions of f, which a nearly singular fit meets early)
+    converged = pres is None or pg <= CONVERGENCE * E + GRADIENT_FLOOR * E_zero or bool(pres.converged)
     message = "no free parameters" if pres is None else pres.message
     start_costs = tuple(r[0] for r in runs)
     opts = {"zeros": NZ, "poles": NP, "complex_poles": NCP, "pole_radius": r, "exact_poles": bool(exact_poles),
@@ -696,3 +878,50 @@ def fo(
         gradient_norm=pg,
         start_costs=start_costs, seconds=time.perf_counter() - t0,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# time-domain checks of designed models
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ModelResponse:
+    """One model's response to one input against the exact reference on its own grid."""
+
+    label: str
+    input: str
+    T: float
+    response: Any          # DiscreteResponse
+    reference: Any         # Response (exact, at the model's T)
+    errors: dict[str, float]
+    stable: bool
+
+
+def compare_responses(system: Any, models: Any, inputs: Sequence[Any], t_final: float,
+                      indices: Sequence[str] = ("mse", "max")) -> tuple[ModelResponse, ...]:
+    """Simulate every model on every input and score it against the exact response.
+
+    ``models``: a mapping ``label -> DiscreteModel`` or pairs. Each model runs at its own
+    ``T`` (e.g. :func:`at_period` models run at another frame time) and is compared with
+    the exact reference at that ``T``'s instants. ``inputs``: signals or their specs.
+    """
+    from ..metrics import error_indices
+    from ..reference import reference
+    from ..signals import Signal, signal_from_spec
+
+    sys = as_system(system)
+    items = list(models.items()) if hasattr(models, "items") else list(models)
+    sigs = [s if isinstance(s, Signal) else signal_from_spec(s) for s in inputs]
+    if not sigs:
+        raise ValueError("no inputs given")
+    refs: dict[tuple[float, int], Any] = {}
+    out = []
+    for label, m in items:
+        for i, s in enumerate(sigs):
+            key = (float(m.T), i)
+            if key not in refs:
+                refs[key] = reference(sys, s, T=m.T, t_final=t_final)
+            ref = refs[key]
+            r = m.simulate(s, t_final)
+            errs = error_indices(r.y, ref.y, ref.t, tuple(indices))
+            out.append(ModelResponse(str(label), s.label, float(m.T), r, ref, errs, bool(m.stable and not r.diverged)))
+    return tuple(out)

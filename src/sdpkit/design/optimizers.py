@@ -15,6 +15,9 @@ box bounds, and returns an :class:`OptimizeResult` with the iteration history. M
 - ``"bfgs"``: the same code with the BFGS update (for comparison).
 - ``"lbfgsb"``: scipy's L-BFGS-B with the bounds and the analytic gradient.
 - ``"slsqp"``: scipy's SLSQP with the bounds and the analytic gradient.
+- ``"trf"``: for least-squares objectives ``f = sum r_i^2`` only (pass ``residuals``):
+  scipy's trust-region reflective Gauss-Newton (``scipy.optimize.least_squares``) with
+  the bounds and the analytic Jacobian of the residuals.
 
 All report the history of the objective, one value per iteration (the start included).
 """
@@ -30,7 +33,7 @@ import numpy as np
 
 __all__ = ["OptimizeResult", "minimize", "OPTIMIZERS", "dfp", "wolfe_line_search"]
 
-OPTIMIZERS = ("lbfgsb", "dfp", "bfgs", "slsqp")
+OPTIMIZERS = ("lbfgsb", "dfp", "bfgs", "slsqp", "trf")
 
 FunGrad = Callable[[np.ndarray], tuple[float, np.ndarray]]
 
@@ -213,7 +216,8 @@ def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int
 
 
 def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, gtol: float = 1e-9,
-        ftol: float = 1e-13, update: str = "dfp", c2: float | None = None) -> OptimizeResult:
+        ftol: float = 1e-13, update: str = "dfp", c2: float | None = None,
+        restart: int | None = None) -> OptimizeResult:
     """Fletcher-Powell (DFP) quasi-Newton with a strong-Wolfe line search and Box's
     transformation for bounds; ``update="bfgs"`` swaps in the BFGS update."""
     t0 = time.perf_counter()
@@ -240,6 +244,7 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
                               update, time.perf_counter() - t0)
     H = np.eye(n)
     fresh = True
+    since = 0
     message, converged = "maximum number of iterations reached", False
     nit = 0
     for nit in range(1, max_iter + 1):
@@ -287,6 +292,9 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
                 yHy = float(y @ Hy)
                 H = H + np.outer(s, s) / sy - (np.outer(Hy, Hy) / yHy if yHy > 0 else 0.0)
             fresh = False
+            since += 1
+            if restart and since >= restart:
+                fresh, since = True, 0
         df = f - f_new
         u, f, g, x = u + s, f_new, g_new, x_new
         history.append(f)
@@ -328,18 +336,57 @@ def _scipy(fun: FunGrad, x0, bounds, method: str, max_iter: int, gtol: float, ft
                           method, time.perf_counter() - t0)
 
 
+def _trf(residuals, x0, bounds, max_iter: int, gtol: float, ftol: float) -> OptimizeResult:
+    import scipy.optimize as so
+
+    t0 = time.perf_counter()
+    x0 = np.asarray(x0, float)
+    lo, hi = _bounds_arrays(bounds, x0.size)
+    cache: dict[str, Any] = {"x": None, "n": 0}
+    history: list[float] = []
+
+    def both(x):
+        if cache["x"] is None or not np.array_equal(cache["x"], x):
+            r, J = residuals(x)
+            cache["n"] += 1
+            cache["x"], cache["r"], cache["J"] = x.copy(), r, J
+            f = float(r @ r)
+            if not history or f < history[-1]:
+                history.append(f)
+        return cache["r"], cache["J"]
+
+    x0 = np.clip(x0, lo, hi)
+    fin = np.isfinite(lo) & np.isfinite(hi)
+    inside = x0.copy()
+    span = hi[fin] - lo[fin]
+    inside[fin] = np.clip(x0[fin], lo[fin] + 1e-12 * span, hi[fin] - 1e-12 * span)
+    res = so.least_squares(lambda x: both(x)[0], inside, jac=lambda x: both(x)[1], bounds=(lo, hi), method="trf",
+                           x_scale="jac", ftol=max(ftol, 1e-15), xtol=1e-15, gtol=max(gtol, 1e-15),
+                           max_nfev=max_iter)
+    x = np.asarray(res.x, float)
+    r, _ = residuals(x)
+    f = float(r @ r)
+    return OptimizeResult(x, f, int(res.nfev), int(cache["n"]), bool(res.success), str(res.message), tuple(history),
+                          "trf", time.perf_counter() - t0)
+
+
 def minimize(fun: FunGrad, x0: Sequence[float], bounds=None, method: str = "lbfgsb", *, max_iter: int = 500,
-             gtol: float = 1e-9, ftol: float = 1e-13) -> OptimizeResult:
+             gtol: float = 1e-9, ftol: float = 1e-13, residuals=None) -> OptimizeResult:
     """Minimize ``fun(x) -> (f, g)`` from ``x0`` within box ``bounds`` (pairs, None = open).
 
     ``method``: one of :data:`OPTIMIZERS`. ``gtol`` bounds the largest gradient entry at
-    convergence, ``ftol`` the relative reduction of ``f`` per iteration.
+    convergence, ``ftol`` the relative reduction of ``f`` per iteration. ``residuals(x) ->
+    (r, J)`` (with ``f = r @ r``) is needed by ``"trf"`` and ignored otherwise.
     """
     key = str(method).strip().lower().replace("-", "")
     if key not in OPTIMIZERS:
         raise ValueError(f"unknown optimizer {method!r}; valid optimizers: {', '.join(OPTIMIZERS)}")
     if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
         raise ValueError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
+    if key == "trf":
+        if residuals is None:
+            raise ValueError("the trf optimizer needs the residuals and their Jacobian (residuals=...)")
+        return _trf(residuals, x0, bounds, int(max_iter), gtol, ftol)
     if key in ("dfp", "bfgs"):
         return dfp(fun, x0, bounds, max_iter=int(max_iter), gtol=gtol, ftol=ftol, update=key)
     return _scipy(fun, x0, bounds, key, int(max_iter), gtol, ftol)

@@ -21,10 +21,14 @@ with the poles mapped exactly (``z = exp(s T)``) the simulated response is linea
 numerator coefficients, and the design is solved exactly: a linear program (min-max,
 L1; HiGHS) or a least-squares problem (L2), with the gain rule (``Hd(1) = H(0)``) as one
 linear equality. With the poles only held inside a circle of radius ``r`` the response
-is nonlinear in the denominator; the design is then the constrained nonlinear program
-in epigraph form (SLSQP, analytic gradients of the response by filtering), started from
-the linear (poles mapped) solution, and its numerator is re-solved exactly for the
-final poles.
+is nonlinear in the denominator; the min-max design is then the constrained nonlinear
+program in epigraph form (SLSQP on ``min eta s.t. -eta <= e_k(theta) <= eta`` and the
+cascade's box), L2 a bounded least-squares search and L1 a bounded search on the
+smoothed ``sum sqrt(e_k^2 + eps^2)`` with ``eps`` decreasing (both L-BFGS-B), all with
+analytic gradients (``dy/dtheta = (db u - da y)/a`` from
+:meth:`Cascade.polynomials`), started from the linear (poles mapped) solution; the
+numerator is then re-solved exactly for the final poles, and the start is kept if the
+search did not improve on it.
 
 Sage's optimum discrete approximation (``sdpkit.discretize(sys, T, "sage")``) is the
 special case "poles mapped, L2 over step and ramp" and runs through :func:`td_model`.
@@ -33,7 +37,6 @@ special case "poles mapped, L2 over step and ramp" and runs through :func:`td_mo
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -42,11 +45,11 @@ import scipy.signal as sig
 
 from .. import kernels
 from ..model import DiscreteModel
-from ..reference import reference, time_grid
-from ..signals import Ramp, Signal, Sine, Step, signal_from_spec
+from ..reference import reference
+from ..signals import Signal, signal_from_spec
 from ..systems import LTISystem, as_system, pair_conjugates, zpk_to_ss
 from .cascade import Cascade, steady_state_target
-from ._td_solve import CRITERIA, criterion_value, solve_linear
+from ._td_solve import CRITERIA, solve_linear
 
 __all__ = [
     "td",
@@ -57,6 +60,12 @@ __all__ = [
     "ERROR_KEYS",
     "evaluate_model",
     "input_class",
+    "ranking",
+    "Ranking",
+    "zone",
+    "Zone",
+    "linear_problem",
+    "LinearProblem",
 ]
 
 #: the error measures every design is evaluated with, per input class
@@ -100,8 +109,8 @@ def _horizon(sys: LTISystem, T: float, t_final: Any) -> float:
         tf = float(t_final)
     except (TypeError, ValueError):
         raise TypeError(f"t_final must be a number of seconds, got {t_final!r}") from None
-    if not math.isfinite(tf) or tf < 2 * T:
-        raise ValueError(f"t_final must be a horizon in seconds of at least two periods (>= {2 * T:g}), got {t_final}")
+    if not math.isfinite(tf) or tf < T:
+        raise ValueError(f"t_final must be a horizon in seconds of at least one period T = {T:g}, got {t_final}")
     return tf
 
 
@@ -201,7 +210,8 @@ def _start_poles(mapped: np.ndarray, n_free: int, n_complex: int, r: float) -> n
     out += [complex(v) for v in reals]
     z = np.array(out, complex)
     mag = np.abs(z)
-    return np.where(mag > r, z / np.maximum(mag, 1e-300) * r, z)
+    # a mapped pole outside the circle (an unstable system) starts just inside it
+    return np.where(mag > r, z / np.maximum(mag, 1e-300) * (0.99 * r), z)
 
 
 def _structure(sys: LTISystem, T: float, zeros: Any, poles: Any, complex_poles: Any, exact_poles: Any,
@@ -413,14 +423,21 @@ def _free_regressors(c: Cascade, poles: np.ndarray, u: np.ndarray) -> np.ndarray
     return V
 
 
-def _numerator_design(c: Cascade, theta: np.ndarray, data: _Data, criterion: str):
-    """The exact (LP / least-squares) free numerator for the denominator of ``theta``."""
+def _numerator_problem(c: Cascade, theta: np.ndarray, data: _Data):
+    """``(P, r, eq, M)``: for the denominator of ``theta`` the scaled error is
+    ``P gamma - r``, the gain rule ``eq = (g, S)`` and the free numerator ``M gamma``."""
     poles = c.roots(theta)[1]
     P = np.vstack([s * _free_regressors(c, poles, u) for u, s in zip(data.u, data.scale)])
     M = _difference_basis(c.n_free_zeros)
     row = _gain_row(c, theta)
     eq = None if row is None else (row[0] @ M, row[1])
-    sol = solve_linear(P, data.target, criterion, eq)
+    return P, data.target, eq, M
+
+
+def _numerator_design(c: Cascade, theta: np.ndarray, data: _Data, criterion: str):
+    """The exact (LP / least-squares) free numerator for the denominator of ``theta``."""
+    P, r, eq, M = _numerator_problem(c, theta, data)
+    sol = solve_linear(P, r, criterion, eq)
     beta = M @ sol.theta
     return _with_numerator(c, theta, beta), beta, sol
 
@@ -514,11 +531,6 @@ def _nlp_smooth(c: Cascade, theta0: np.ndarray, data: _Data, criterion: str, max
         note.append(f"{res.nit}")
     what = "l-bfgs-b (sum of squares)" if criterion == "l2" else "l-bfgs-b (smoothed |e|, eps 1e-2..1e-5)"
     return th, f"{what}, {'+'.join(note)} iterations"
-
-
-def _objective(c: Cascade, theta: np.ndarray, data: _Data, criterion: str) -> float:
-    with np.errstate(all="ignore"):
-        return criterion_value(_stacked_error(c, theta, data), criterion)
 
 
 # ---- results -----------------------------------------------------------------------------------
@@ -796,8 +808,11 @@ def _design(st: _Structure, targets, weights, criterion: str, normalize: bool, m
         th_nl, how = _nlp_minmax(c, theta, data, max_iter)
     else:
         th_nl, how = _nlp_smooth(c, theta, data, criterion, max_iter)
-    th_pol, beta2, sol2 = _numerator_design(c, th_nl, data, criterion)
-    if sol2.value <= start_value:
+    try:
+        th_pol, beta2, sol2 = _numerator_design(c, th_nl, data, criterion)
+    except ValueError:  # the search ended where the gain rule fails (a pole at z = 1)
+        th_pol = beta2 = sol2 = None
+    if sol2 is not None and sol2.value <= start_value:
         return th_pol, beta2, sol2.value, start_value, f"{how}; numerator re-solved exactly ({sol2.solver})", False
     return theta, beta, start_value, start_value, f"{how} did not improve on the start; start kept ({sol.solver})", False
 
@@ -934,3 +949,173 @@ def td(system: Any, T: float, zeros: int | None = None, poles: int | None = None
     weighted = td_model(sys, T, inputs=classes, weights=w, label="weighted", **common) if combined else None
     return TDResult(sys, T, crit, tf, st.constraint == "exact-poles", st.radius, st.gain_rule, classes, protos,
                     weighted)
+
+
+# ---- the report's examples ranked ------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Ranking:
+    """MSE, MAE and max error of several models on several inputs (one system, one T).
+
+    ``rows`` are ``(model, input, mse, mae, max)``; :meth:`table` lays them out one row
+    per model, three columns per input; :meth:`order` ranks the models on one input.
+    """
+
+    system: LTISystem
+    T: float
+    t_final: float
+    inputs: tuple[str, ...]
+    models: tuple[str, ...]
+    rows: tuple[tuple[str, str, float, float, float], ...]
+    notes: Mapping[str, str] = field(default_factory=dict)
+
+    def value(self, model: str, input: str, index: str = "mse") -> float:
+        k = {"mse": 2, "mae": 3, "max": 4}[index]
+        for r in self.rows:
+            if r[0] == model and r[1] == input:
+                return r[k]
+        raise KeyError(f"no row for model {model!r} on input {input!r}")
+
+    def order(self, input: str, index: str = "mse") -> list[str]:
+        """Models from best to worst on ``input`` by ``index`` (mse, mae or max)."""
+        return sorted(self.models, key=lambda m: self.value(m, input, index))
+
+    def table(self, caption: str = ""):
+        from ..report import Table
+
+        cols = ["model"] + [f"{i} {inp}" for inp in self.inputs for i in ("MSE", "MAE", "max")]
+        rows = []
+        for m in self.models:
+            row: list[Any] = [m]
+            for inp in self.inputs:
+                row += [self.value(m, inp, "mse"), self.value(m, inp, "mae"), self.value(m, inp, "max")]
+            rows.append(tuple(row))
+        return Table(tuple(cols), tuple(rows), caption=caption or (
+            f"errors at the samples 0..{self.t_final:g} s, T = {self.T:g} s, against the exact response"))
+
+    def as_text(self, fmt: str = "{:.3e}") -> str:
+        """The table as aligned plain text."""
+        t = self.table()
+        cells = [list(t.columns)] + [[r[0]] + [fmt.format(v) for v in r[1:]] for r in t.rows]
+        w = [max(len(str(c[j])) for c in cells) for j in range(len(t.columns))]
+        return "\n".join("  ".join(str(c[j]).rjust(w[j]) if j else str(c[j]).ljust(w[j]) for j in range(len(c)))
+                         for c in cells)
+
+
+def ranking(system: Any, T: float, t_final: float, *, inputs: Any = ("step", "ramp", "sine"),
+            methods: Sequence[str] = ("tustin", "sage"), include_fo: bool = True,
+            fo_options: Mapping[str, Any] | None = None, criteria: Sequence[str] = CRITERIA,
+            combined: bool = True, zeros: int | None = None, poles: int | None = None,
+            exact_poles: bool = False, pole_radius: float | None = None, max_iter: int = 200,
+            results: Mapping[str, TDResult] | None = None) -> Ranking:
+    """The report's examples ranked: MSE / MAE / max of registry methods (default Tustin
+    and Sage), the FO design and the time-domain designs on each input.
+
+    Each TD row ``td-<criterion>`` uses, on each input, the prototype designed for that
+    input (the designer's choice per class); ``td-minmax weighted`` (with ``combined``)
+    is the one min-max model designed for all inputs together. Every number comes from
+    simulating the model (``DiscreteModel.simulate``) against :func:`sdpkit.reference`.
+    ``results`` (criterion -> :class:`TDResult` on the same inputs and horizon) reuses
+    designs already made instead of designing them again.
+    """
+    sys = as_system(system)
+    classes = _classes(inputs)
+    labels = tuple(s.label for s in classes)
+    T = float(T)
+    refs = {s.label: reference(sys, s, T=T, t_final=t_final) for s in classes}
+    rows: list[tuple[str, str, float, float, float]] = []
+    names: list[str] = []
+    notes: dict[str, str] = {}
+
+    def add(name: str, per_input: Mapping[str, DiscreteModel]) -> None:
+        names.append(name)
+        for s in classes:
+            e = _errors(np.asarray(per_input[s.label].simulate(s, t_final).y, float) - np.asarray(refs[s.label].y))
+            rows.append((name, s.label, e["mse"], e["mae"], e["max_error"]))
+
+    for m in methods:
+        import warnings as _w
+
+        from ..methods import discretize
+
+        with _w.catch_warnings():
+            _w.simplefilter("ignore", UserWarning)
+            mod = discretize(sys, T, m)
+        add(m, {s.label: mod for s in classes})
+    if include_fo:
+        from .fo import fo
+
+        f = fo(sys, T, **dict(fo_options or {}))
+        add("fo", {s.label: f.model for s in classes})
+        notes["fo"] = f"FO (eq. 1-1), E = {f.cost:.4g}"
+    given = dict(results or {})
+    for crit in [_criterion(c) for c in criteria]:
+        r = given.get(crit)
+        if r is None or r.class_labels != labels or not math.isclose(r.t_final, float(t_final)):
+            r = td(sys, T, zeros, poles, inputs=classes, criterion=crit, exact_poles=exact_poles,
+                   pole_radius=pole_radius, t_final=t_final, combined=bool(combined and crit == "minmax"),
+                   max_iter=max_iter)
+        add(f"td-{crit}", {p.label: p.model for p in r.prototypes})
+        notes[f"td-{crit}"] = "; ".join(f"{p.label}: {p.solver}" for p in r.prototypes)
+        if r.weighted is not None:
+            add(f"td-{crit} weighted", {s.label: r.weighted.model for s in classes})
+    return Ranking(sys, T, float(t_final), labels, tuple(names), tuple(rows), notes)
+
+
+# ---- the error zone (the report's Fig. 1-7) --------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Zone:
+    """The zone ``exact - half_width <= simulated <= exact + half_width`` of a design on
+    one input (eqs. 1-16, 1-17 with ``g_1k = g_2k = 1``): the sample times, both
+    responses, and the half-width (the max error; the narrowest zone that holds both)."""
+
+    t: np.ndarray
+    exact: np.ndarray
+    simulated: np.ndarray
+    half_width: float
+    label: str
+    input: str
+
+
+def zone(design: TDDesign | DiscreteModel, system: Any, input: Any, t_final: float) -> Zone:
+    """The error zone of a design (or any discrete model) on one input class."""
+    model = design.model if isinstance(design, TDDesign) else design
+    sys = as_system(system)
+    s = input_class(input)
+    ref = reference(sys, s, T=model.T, t_final=t_final)
+    y = np.asarray(model.simulate(s, t_final).y, float)
+    e = y - np.asarray(ref.y, float)
+    hw = float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else float("inf")
+    lab = design.label if isinstance(design, TDDesign) else model.method
+    return Zone(np.asarray(ref.t), np.asarray(ref.y), y, hw, lab, s.label)
+
+
+# ---- the linear problem itself (for checks and benchmarks) ------------------------------------
+@dataclass(frozen=True, eq=False)
+class LinearProblem:
+    """The design with every pole fixed, as data: the scaled error is ``P gamma - r``
+    (rows: the samples of every design input), ``eq = (g, S)`` the gain rule
+    ``g @ gamma = S`` (None with a free gain), and the free numerator is ``basis @ gamma``
+    (ascending ``z^-1``). :func:`sdpkit.design._td_solve.solve_linear` solves it exactly;
+    :func:`sdpkit.design._td_solve.epigraph_nlp` as a general nonlinear program."""
+
+    P: np.ndarray
+    r: np.ndarray
+    eq: tuple[np.ndarray, float] | None
+    basis: np.ndarray
+    cascade: Cascade
+
+
+def linear_problem(system: Any, T: float, zeros: int | None = None, poles: int | None = None, *,
+                   inputs: Any = ("step",), weights: Any = None, t_final: float | None = None,
+                   gain_rule: bool = True, normalize: bool = True) -> LinearProblem:
+    """The linear program / least-squares data of the design with the poles mapped
+    exactly (what :func:`td` solves with ``exact_poles=True`` and NP = the order)."""
+    sys, T, _, classes, w, tf, st, _ = _signature(system, T, zeros, poles, None, inputs, weights, "minmax",
+                                                  True, None, t_final, gain_rule, 1)
+    c = st.cascade
+    if c.n_free_poles:
+        raise ValueError("linear_problem needs every pole fixed: NP equal to the system's order")
+    data = _data(_targets(sys, T, classes, tf), w, bool(normalize))
+    theta = c.from_roots(np.zeros(c.n_free_zeros), [], gain=1.0)
+    P, r, eq, M = _numerator_problem(c, theta, data)
+    return LinearProblem(P, r, eq, M, c)

@@ -161,3 +161,4 @@ from . import multistep as _multistep  # noqa: E402,F401
 from . import runge_kutta as _runge_kutta  # noqa: E402,F401
 from . import sage as _sage  # noqa: E402,F401
 from . import zforms as _zforms  # noqa: E402,F401
+from ..design import _fo_method as _fo_method  # noqa: E402,F401  (registers "fo")

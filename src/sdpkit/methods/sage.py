@@ -1,19 +1,24 @@
-"""Sage's optimum discrete approximation (Sage and Burt, 1965), as read in the spec.
+"""Sage's optimum discrete approximation (Sage and Burt, 1965), as read in the spec, and
+the time-domain optimal design ``td`` (report §1.1.2) as registry methods.
 
-The poles are mapped exactly, ``z = exp(s T)``, and the numerator is chosen to
-minimize the squared error of the step and ramp responses at the sampling instants
-against the exact continuous responses.
+Sage's approximation is the special case "poles mapped, L2 over step and ramp" of the
+time-domain designer, and runs literally through it
+(:func:`sdpkit.design.td.td_model`): the poles are mapped exactly, ``z = exp(s T)``;
+the numerator (degree n, NZ = NP = n in eq. 1-2) minimizes the squared error of the
+step and ramp responses at the sampling instants against the exact continuous responses;
+the response is linear in the numerator, so this is a (weighted, gain-constrained)
+linear least-squares problem.
 
-It is computed without polynomials: with ``Ad = expm(A T)`` and the zero-order-hold
-``Bd`` fixed, every numerator of degree <= n is reached by choosing the output row
-``Cd`` and feedthrough ``Dd`` freely, and the simulated output ``y_k = Cd x_k + Dd u_k``
-is linear in them. So the design is a (weighted, optionally DC-constrained) linear
-least-squares problem on the stacked step and ramp responses, solved by SVD.
+Options of ``sage``: ``t_final`` (the horizon; default 10 slowest time constants, at
+least 20 samples), ``weights`` (step and ramp weights, default 1 and 1; each response is
+normalized by its RMS so the weights are comparable), ``match_dc`` (the steady-state
+gain rule: keep the DC gain exactly, or with integrators the velocity constant; default
+true).
 
-Options: ``t_final`` (the horizon; default 10 slowest time constants, at least 20
-samples), ``weights`` (step and ramp weights, default 1 and 1; each response is
-normalized by its RMS so the weights are comparable), ``match_dc`` (keep the DC gain
-exactly; default true, skipped for a system with a pole at s = 0).
+``td`` is the min-max (or L1 / L2) design for one input class, with the poles mapped by
+default so that it is an exact linear program and cheap enough for sweeps; its options
+mirror :func:`sdpkit.design.td` (``criterion``, ``input``, ``zeros``, ``poles``,
+``exact_poles``, ``pole_radius``, ``t_final``).
 """
 
 from __future__ import annotations
@@ -22,14 +27,12 @@ import math
 from typing import Any, Mapping
 
 import numpy as np
-import scipy.linalg as sla
 
-from .. import kernels
 from ..model import DiscreteModel
 from ..systems import LTISystem
 from . import Method, Option, register
 
-__all__ = ["sage_model", "default_horizon", "least_squares_output"]
+__all__ = ["sage_model", "td_method_model", "default_horizon"]
 
 
 def default_horizon(sys: LTISystem, T: float) -> float:
@@ -41,66 +44,24 @@ def default_horizon(sys: LTISystem, T: float) -> float:
     return float(min(max(tf, 20 * T), 5000 * T))
 
 
-def least_squares_output(Ad, Bd, responses, weights, dc: tuple | None = None):
-    """Fit ``Cd, Dd`` so that ``Cd x_k + Dd u_k`` matches target outputs.
-
-    ``responses`` is a list of ``(u, y_target)`` sample arrays; the state ``x_k`` of
-    ``x(k+1) = Ad x + Bd u`` is simulated from rest. ``dc = (row, value)`` adds the
-    linear equality ``row @ [Cd, Dd] = value``. Returns ``(Cd, Dd, residual_rms)``.
-    """
-    n = Ad.shape[0]
-    rows, rhs = [], []
-    for (u, y), w in zip(responses, weights):
-        U = np.ascontiguousarray(np.asarray(u, float).reshape(-1, 1))
-        _, X, _ = kernels.ss_filter(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.zeros((1, n)),
-                                    np.zeros((1, 1)), U, np.zeros(n))
-        Phi = np.column_stack([X, u])
-        scale = max(float(np.sqrt(np.mean(y**2))), 1e-300)
-        rows.append(w * Phi / scale)
-        rhs.append(w * y / scale)
-    P = np.vstack(rows)
-    r = np.concatenate(rhs)
-    if dc is None:
-        theta, *_ = sla.lstsq(P, r)
-    else:
-        g, val = dc
-        # null-space method for the equality g @ theta = val
-        gn = g / np.linalg.norm(g)
-        theta0 = gn * (val / np.linalg.norm(g))
-        Q, _ = np.linalg.qr(np.column_stack([gn, np.eye(len(g))]))
-        Z = Q[:, 1:len(g)]
-        v, *_ = sla.lstsq(P @ Z, r - P @ theta0)
-        theta = theta0 + Z @ v
-    res = float(np.sqrt(np.mean((P @ theta - r) ** 2)))
-    return theta[:n].reshape(1, n), theta[n:].reshape(1, 1), res
-
-
 def sage_model(sys: LTISystem, T: float, o: Mapping[str, Any]) -> DiscreteModel:
-    from ..reference import reference
+    """Sage's approximation: :func:`sdpkit.design.td.td_model` with the poles mapped,
+    NZ = NP = n, L2 over a unit step and a unit ramp (RMS-normalized, weighted)."""
+    from ..design.td import td_model
     from ..signals import Ramp, Step
 
-    n = sys.order
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = sys.A
-    M[:n, n:] = sys.B
-    E = sla.expm(M * T)
-    Ad, Bd = E[:n, :n], E[:n, n:]
     tf = o["t_final"] if o["t_final"] is not None else default_horizon(sys, T)
-    w = o["weights"]
-    resp = []
-    for s in (Step(1.0), Ramp(1.0)):
-        ref = reference(sys, s, T=T, t_final=tf)
-        resp.append((np.asarray(ref.u, float), np.asarray(ref.y, float)))
-    dc = None
-    if o["match_dc"] and sys.integrators == 0:
-        try:
-            g = np.concatenate([np.linalg.solve(np.eye(n) - Ad, Bd)[:, 0], [1.0]])
-            dc = (g, float(sys.dc_gain()))
-        except np.linalg.LinAlgError:
-            dc = None
-    Cd, Dd, res = least_squares_output(Ad, Bd, resp, w, dc)
-    return DiscreteModel(Ad, Bd, Cd, Dd, T, "sage", o, system=sys,
-                         info={"horizon": tf, "residual": res, "dc_matched": dc is not None})
+    n = sys.order
+    d = td_model(sys, T, n, n, inputs=(Step(1.0), Ramp(1.0)), weights=o["weights"], criterion="l2",
+                 exact_poles=True, t_final=tf, gain_rule=bool(o["match_dc"]), normalize=True,
+                 method="sage", options=o, label="sage")
+    m = d.model
+    info = dict(m.info)
+    samples = 2 * (int(math.floor(tf / T + 1e-9)) + 1)
+    info.update({"horizon": tf, "residual": float(math.sqrt(d.objective / samples)),
+                 "dc_matched": bool(o["match_dc"]), "errors": d.errors})
+    return DiscreteModel(m.A, m.B, m.C, m.D, T, "sage", o, zeros=m.zeros, poles=m.poles, gain=m.gain, system=sys,
+                         info=info)
 
 
 def _weights(v: Any) -> tuple[float, float]:
@@ -123,3 +84,65 @@ register(Method("sage", "optimal", "Sage's optimum discrete approximation: poles
                          Option("match_dc", bool, True, "keep the DC gain exactly")),
                 aliases=("sage-burt", "oda"), order=None, siso_only=True, preserves=("pole-mapping", "dc-gain"),
                 reference="A. P. Sage and R. W. Burt, Optimum design and error analysis of digital integrators, 1965"))
+
+
+# ---- td: the time-domain optimal design as a registry method -------------------------------------
+def td_method_model(sys: LTISystem, T: float, o: Mapping[str, Any]) -> DiscreteModel:
+    """The registry's ``td``: :func:`sdpkit.design.td.td_model` for one input class."""
+    from ..design.td import td_model
+
+    d = td_model(sys, T, o["zeros"], o["poles"], inputs=(o["input"],), criterion=o["criterion"],
+                 exact_poles=bool(o["exact_poles"]), pole_radius=o["pole_radius"], t_final=o["t_final"],
+                 method="td", options=o)
+    info = dict(d.model.info)
+    info["errors"] = d.errors
+    m = d.model
+    return DiscreteModel(m.A, m.B, m.C, m.D, T, "td", o, zeros=m.zeros, poles=m.poles, gain=m.gain, system=sys,
+                         info=info)
+
+
+def _criterion(v: Any) -> str:
+    key = str(v).strip().lower().replace("-", "").replace("_", "")
+    if key not in ("minmax", "l1", "l2"):
+        raise ValueError(f"criterion must be minmax, l1 or l2, got {v!r}")
+    return key
+
+
+def _input(v: Any):
+    from ..signals import Signal, signal_from_spec
+
+    if isinstance(v, Signal):
+        return v
+    if isinstance(v, str):
+        kind = v.strip().lower()
+        if kind not in ("step", "ramp", "sine"):
+            raise ValueError(f"input must be step, ramp, sine or a signal spec, got {v!r}")
+        return signal_from_spec({"kind": kind})
+    if isinstance(v, Mapping):
+        return signal_from_spec(v)
+    raise ValueError(f"input must be step, ramp, sine or a signal spec, got {v!r}")
+
+
+def _count(v: Any) -> int:
+    if isinstance(v, bool) or float(v) != int(float(v)) or float(v) < 0:
+        raise ValueError(f"must be a whole number >= 0, got {v!r}")
+    return int(float(v))
+
+
+def _radius(v: float, T: float) -> str | None:
+    if not (math.isfinite(v) and 0 < v <= 1):
+        return f"must lie in (0, 1], got {v}"
+    return None
+
+
+register(Method("td", "optimal", "time-domain optimal model (report 1.1.2): min-max (or L1, L2) error on one input class",
+                td_method_model,
+                options=(Option("criterion", _criterion, "minmax", "minmax, l1 or l2"),
+                         Option("input", _input, "step", "design input: step, ramp, sine or a signal spec"),
+                         Option("zeros", _count, None, "NZ of the eq. 1-2 cascade (default NP)"),
+                         Option("poles", _count, None, "NP of the eq. 1-2 cascade (default the system's order)"),
+                         Option("exact_poles", bool, True, "map the poles exactly (an exact LP); false: free in the circle"),
+                         Option("pole_radius", float, None, "radius of the circle holding free poles", _radius),
+                         Option("t_final", float, None, "design horizon in seconds", _positive)),
+                aliases=("time-domain", "minmax"), order=None, siso_only=True, preserves=("dc-gain",),
+                reference="report Part I 1.1.2; J. A. Athanassopoulos and A. D. Warren (min-max design)"))

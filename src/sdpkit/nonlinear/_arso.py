@@ -36,7 +36,7 @@ eqs. 1-28 .. 1-34 and Fig. 1-10 hold (the previous best ``c(2)`` is an *end* of 
 search interval, and the interval then extends past ``X*``). ``"literal"`` uses
 ``mu = m - X*`` as the spec's text has it: the mean then points back toward older
 bests and, with the variance rule of step 4, the interval shrinks to a sliver between
-``c(2)`` and ``X*`` (sigma is 1/31 of the last step for steady progress), so the search
+``c(2)`` and ``X*`` (sigma is about 1/28 of the last step for steady progress), so the search
 crawls; it is kept to show that.
 """
 

@@ -52,6 +52,7 @@ __all__ = [
     "operator",
     "amplification",
     "spectral_radius",
+    "operator_order",
 ]
 
 #: start-up modes of multistep methods -> code used by the loops
@@ -159,8 +160,18 @@ def operator(lambdas: Sequence[float], name: str | None = None) -> Integrator:
     lam_t = tuple(float(v) for v in lam)
     if name is None:
         name = "operator[" + ", ".join(f"{v:.6g}" for v in lam_t) + "]"
-    order = 2 if (abs(sum(lam_t) - 1) < 1e-12 and len(lam_t) > 1) else 1
-    return Integrator(name, "operator", lam_t, order, 1, "x(k+1) = x(k) + T sum_j lambda_j x'(k-j)")
+    return Integrator(name, "operator", lam_t, operator_order(lam_t), 1, "x(k+1) = x(k) + T sum_j lambda_j x'(k-j)")
+
+
+def operator_order(lambdas: Sequence[float], tol: float = 1e-9) -> int:
+    """Order of accuracy of the operator: the largest p with sum_j lambda_j (-j)^q = 1/(q+1)
+    for q = 0 .. p-1 (0 when it is not consistent, sum lambda != 1)."""
+    lam = np.asarray(lambdas, dtype=float)
+    j = np.arange(lam.size, dtype=float)
+    p = 0
+    while p < lam.size + 1 and abs(float(np.sum(lam * (-j) ** p)) - 1.0 / (p + 1)) <= tol:
+        p += 1
+    return p
 
 
 def spectral_radius(method: "str | Integrator | Sequence[float]", T: float, eigenvalues: Sequence[complex]) -> float:

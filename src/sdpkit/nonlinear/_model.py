@@ -581,10 +581,12 @@ def _build_file_model(doc, text, file, overrides, base_dir, prefix=""):
         if isinstance(v, str):
             e = _parse_expr(v, {n: sp.Float(x) for n, x in pvals.items()}, where, "model.parameters", k,
                             hint=" (a parameter expression may use only parameters defined above it)")
+            if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+                raise where.err("model.parameters", k, f"{v!r} evaluates to a non-finite value ({e})")
             try:
                 val = float(e)
             except (TypeError, ValueError):
-                raise where.err("model.parameters", k, f"{v!r} does not evaluate to a number") from None
+                raise where.err("model.parameters", k, f"{v!r} does not evaluate to a real number ({e})") from None
             if not math.isfinite(val):
                 raise where.err("model.parameters", k, f"{v!r} evaluates to a non-finite value ({val})")
             pvals[k] = val

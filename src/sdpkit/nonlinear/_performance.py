@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._integrators import Trajectory, integrator, run_method, START_MODES
+from ._integrators import START_MODES, Trajectory
 from ._inputs import Maneuver
 from ._reference import reference_solution
 

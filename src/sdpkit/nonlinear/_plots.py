@@ -96,6 +96,13 @@ def plot_study(study, maneuver: str | None = None):
     runs = {lab: study.trajectories[(lab, man)] for lab in labels if (lab, man) in study.trajectories}
     f1 = plot_trajectories(ref, runs, units=study.units, title=f"{study.model_name}: maneuver {man}, T = {study.T:g} s")
     f2 = plot_errors(ref, runs, units=study.units, title=f"errors against the reference, maneuver {man}, T = {study.T:g} s")
-    hist = {f"ARSO-{k} ({m})": lev.result for (m, k), lev in study.levels.items()}
-    f3 = plot_arso_history(hist, states=study.states, title="ARSO: best J against trials (vector criterion)")
+    hist = {}
+    for (m, k), lev in study.levels.items():
+        if m != man:
+            continue
+        for i, r in enumerate(lev.search.runs):
+            start = " ".join(f"{v:.4g}" for v in r.x0)
+            hist[f"ARSO-{k} from [{start}]{' (kept)' if i == lev.chosen else ''}"] = r
+    f3 = plot_arso_history(hist, states=study.states,
+                           title=f"ARSO runs on maneuver {man}: best J against trials (vector criterion)")
     return f1, f2, f3

@@ -12,7 +12,8 @@ Keys (all optional except ``model``)::
     workers = 2                     # default: min(restarts, CPU count)
     seed = 0
     start = "steady"                # multistep start-up: rk4 | steady | euler
-    jitter = 0.02                   # restarts start this far (uniform, per coefficient) from the nested start
+    classical_starts = true         # a restart from the Adams-Bashforth coefficients with as many terms
+    jitter = 0.02                   # further restarts start this far (uniform, per coefficient) from the nested start
     compare = ["milne-reynolds", "hamming"]
     check = ["forward-difference", "ab-2", "delayed-tustin", "milne-reynolds", "hamming"]
     cmaes = true                    # also compare with CMA-ES (table arso_vs_cmaes)
@@ -33,7 +34,6 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-import numpy as np
 
 from ..report import FigureItem, Section, Table
 
@@ -41,7 +41,7 @@ __all__ = ["project_section", "PROJECT_KEYS", "settings_from_table"]
 
 PROJECT_KEYS = {
     "model", "maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed", "start", "jitter",
-    "compare", "check", "cmaes", "sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion",
+    "compare", "check", "cmaes", "classical_starts", "sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion",
     "mean_rule",
 }
 _ARSO_KEYS = ("sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion", "mean_rule")
@@ -93,10 +93,11 @@ def settings_from_table(table: Mapping[str, Any], error) -> dict[str, Any]:
             if table[key] not in valid:
                 raise error(f"nonlinear.{key}", f"must be one of {list(valid)}, got {table[key]!r}")
             out[key] = table[key]
-    if "cmaes" in table:
-        if not isinstance(table["cmaes"], bool):
-            raise error("nonlinear.cmaes", f"expected true or false, got {table['cmaes']!r}")
-        out["cmaes"] = table["cmaes"]
+    for key in ("cmaes", "classical_starts"):
+        if key in table:
+            if not isinstance(table[key], bool):
+                raise error(f"nonlinear.{key}", f"expected true or false, got {table[key]!r}")
+            out[key] = table[key]
     return out
 
 
@@ -124,7 +125,8 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
 
     want_cma = settings.pop("cmaes", True)
     study_kw = {k: settings[k] for k in ("maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed",
-                                          "start", "jitter", "compare", "check") if k in settings}
+                                          "start", "jitter", "compare", "check", "classical_starts")
+                if k in settings}
     arso_kw = {k: settings[k] for k in _ARSO_KEYS if k in settings}
     try:
         study = arso_study(model, progress=ctx.progress, **study_kw, **arso_kw)
@@ -139,8 +141,9 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
         m1 = study.maneuvers[0]
         obj = OperatorObjective(model, m1, study.T, study.settings["start"], study.references[(m1, study.T)])
         for k in study.terms:
-            if k >= 2:
-                comparisons.append(compare_with_arso(obj, study.level(k).result, seed=int(study.settings["seed"])))
+            run0 = study.level(k).search.runs[0]  # the run from the nested start (the search from forward difference)
+            if k >= 2 and run0.successes > 0:
+                comparisons.append(compare_with_arso(obj, run0, seed=int(study.settings["seed"])))
 
     return sections_from_study(study, model, comparisons)
 
@@ -165,7 +168,8 @@ def sections_from_study(study, model, comparisons=()) -> list[Section]:
     if 2 in study.terms:
         tables.append(_table(study, "table_1_5", f"Table 1.5: ARSO-2's J on {m1!r} as a percentage of each state's "
                              "dynamic range (max - min of the reference)", "table_1_5"))
-    tables.append(_table(study, "coefficient_table", "Coefficients found (newest derivative first: lambda_N .. lambda_0)",
+    tables.append(_table(study, "coefficient_table", "Every ARSO run: start and coefficients found (newest "
+                         "derivative first: lambda_N .. lambda_0); 'kept' marks the run each level reports",
                          "arso_coefficients"))
     tables.append(_table(study, "stability_table", "Stability: spectral radius at trim and the simulation of "
                          f"maneuver {m1!r}", "arso_stability"))
@@ -179,8 +183,9 @@ def sections_from_study(study, model, comparisons=()) -> list[Section]:
             ("level", "ARSO evaluations", "ARSO s", "CMA-ES evals (same sum J/range)", "CMA-ES s (sum)",
              "ratio ARSO/CMA (sum)", "CMA-ES evals (dominating)", "CMA-ES s (dominating)", "ratio ARSO/CMA (dominating)"),
             tuple(rows),
-            caption="ARSO (vector criterion) against CMA-ES on the same objective: evaluations and seconds to reach "
-                    "ARSO's final J, as the scalarized sum and as a point at least as good in every element",
+            caption="ARSO (vector criterion, the run from the nested start) against CMA-ES from the same start on the "
+                    "same objective: evaluations and seconds to reach that run's final J, as the scalarized sum "
+                    "sum(J/range) and as a point at least as good in every element",
             export="arso_vs_cmaes",
         ))
     f1, f2, f3 = plot_study(study, m1)

@@ -4,17 +4,19 @@ Protocol (what :func:`arso_study` does):
 
 1. References: the accurate solution (see :mod:`._reference`) of each maneuver at the
    frame time ``T`` and at the comparison frame time ``T_compare``.
-2. ARSO-k on maneuver one, for k in ``terms``: k coefficients, started from the level
-   below padded with a zero (ARSO-1 from forward difference, ``[1]``), so with the
-   vector criterion every level is at least as good as the one below in every element.
-   ``restarts`` independent runs per level: the first from that start, the others from
-   the start moved by a uniform jitter of +-``jitter`` per coefficient; seeds from
-   ``SeedSequence(seed)``. The level keeps the best run among those at least as good
-   as the level below in every element (see :class:`~sdpkit.nonlinear.MultiStartResult`
-   for "best").
+2. ARSO-k on maneuver one, for k in ``terms``: k coefficients. ``restarts``
+   independent runs per level (in parallel worker processes, seeds from
+   ``SeedSequence(seed)``) from several starting points: the level below padded with a
+   zero (ARSO-1: forward difference, ``[1]``) -- with the vector criterion a run from
+   there ends at least as good as the level below in every element --; then, with
+   ``classical_starts``, the Adams-Bashforth coefficients with k terms (AB-2 .. AB-5);
+   then the nested start moved by a uniform jitter of +-``jitter`` per coefficient.
+   The level keeps, among the runs at least as good as the level below in every
+   element, one that dominates the others, else the smallest ``sum(J / range)``.
 3. Maneuver two: the maneuver-one coefficients are evaluated on it (Table 1.2), then
-   re-optimized on it from those coefficients (Table 1.3), and the re-optimized ones
-   are run on maneuver one (Table 1.4).
+   re-optimized on it starting from those coefficients, as the report did (and from
+   the same other starting points) (Table 1.3), and the re-optimized ones are run on
+   maneuver one (Table 1.4).
 4. Forward difference and AB-2 at ``T``; the ``compare`` methods (Milne-Reynolds,
    Hamming) at ``T_compare``; a stability check of the ``check`` methods at both frame
    times: the spectral radius of each method for the non-zero eigenvalues of the
@@ -25,7 +27,6 @@ Protocol (what :func:`arso_study` does):
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -131,11 +132,12 @@ class ARSOStudy:
         return columns, rows
 
     def table_1_1(self):
-        """Maneuver one at T: ARSO-k, forward difference (and AB-2), compare methods at T_compare."""
+        """Maneuver one at T: ARSO-k, forward difference (and AB-2, AB-3), compare methods at T_compare."""
         m1 = self.maneuvers[0]
         cols = [(f"ARSO-{k}", f"ARSO-{k}", m1, self.T) for k in self.terms]
         cols.append(("forward difference", "forward-difference", m1, self.T))
         cols.append(("AB-2", "ab-2", m1, self.T))
+        cols.append(("AB-3", "ab-3", m1, self.T))
         for c in self.compare:
             cols.append((f"{c} (T = {self.T_compare:g})", c, m1, self.T_compare))
         return self._table(cols)
@@ -167,13 +169,16 @@ class ARSOStudy:
         return columns, rows
 
     def coefficient_table(self):
-        """The coefficients found (newest derivative first), their sum and the search effort."""
-        columns = ["level", "optimized on", "lambdas", "sum", "trials", "successes", "stop", "runs"]
+        """Every ARSO run: its start, the coefficients found (newest derivative first),
+        their sum, the search effort, and whether the level kept it."""
+        columns = ["level", "optimized on", "start", "lambdas", "sum", "trials", "successes", "stop", "kept"]
         rows = []
-        for (man, k), lev in sorted(self.levels.items(), key=lambda kv: (self.maneuvers.index(kv[0][0]), kv[0][1])):
-            r = lev.result
-            rows.append([f"ARSO-{k}", man, " ".join(f"{v:.6g}" for v in r.x), float(np.sum(r.x)), r.trials,
-                         r.successes, r.stop_reason, len(lev.search.runs)])
+        order = sorted(self.levels.items(), key=lambda kv: (self.maneuvers.index(kv[0][0]), kv[0][1]))
+        for (man, k), lev in order:
+            for i, r in enumerate(lev.search.runs):
+                rows.append([f"ARSO-{k}", man, " ".join(f"{v:.6g}" for v in r.x0), " ".join(f"{v:.6g}" for v in r.x),
+                             float(np.sum(r.x)), r.trials, r.successes, r.stop_reason,
+                             "yes" if i == lev.chosen else "no"])
         return columns, rows
 
     def stability_table(self):
@@ -187,13 +192,25 @@ def _qualifies(J: np.ndarray, J_prev: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(J)) and np.all(J <= J_prev * (1 + 1e-9) + 1e-300))
 
 
-def _run_level(obj, start, prev_J, terms, man, *, restarts, jitter, ss, workers, executor, progress, options):
+def _starts(start, terms, restarts, jitter, rng, bounds, classical):
+    """Starting points of one level: the nested start, then (with ``classical``) the
+    Adams-Bashforth coefficients with as many terms, then jittered nested starts."""
+    lo, hi = bounds
+    starts = [np.asarray(start, dtype=float)]
+    if classical and restarts > 1 and 2 <= terms <= 5:
+        ab = np.asarray(integrator(f"ab-{terms}").lambdas)
+        if np.all(ab >= lo) and np.all(ab <= hi):
+            starts.append(ab)
+    while len(starts) < restarts:
+        starts.append(np.clip(start + jitter * (2 * rng.random(start.size) - 1), lo, hi))
+    return starts
+
+
+def _run_level(obj, start, prev_J, terms, man, *, restarts, jitter, ss, workers, executor, progress, options,
+               classical=True):
     jitter_ss, run_ss = ss.spawn(2)
     rng = np.random.default_rng(jitter_ss)
-    lo, hi = options.get("bounds", (-np.inf, np.inf))
-    starts = [start]
-    for _ in range(restarts - 1):
-        starts.append(np.clip(start + jitter * (2 * rng.random(start.size) - 1), lo, hi))
+    starts = _starts(start, terms, restarts, jitter, rng, options.get("bounds", (-np.inf, np.inf)), classical)
     search = arso_multistart(obj, starts, seed=run_ss, workers=workers, executor=executor,
                              progress=progress, **options)
     ok = [i for i, r in enumerate(search.runs) if _qualifies(r.J, prev_J)] or [0]
@@ -217,6 +234,7 @@ def arso_study(
     workers: int | None = None,
     start: str = "rk4",
     jitter: float = 0.02,
+    classical_starts: bool = True,
     compare: Sequence[str] = ("milne-reynolds", "hamming"),
     check: Sequence[str] = ("forward-difference", "ab-2", "ab-3", "delayed-tustin", "milne-reynolds", "hamming", "rk-4"),
     progress: Callable[[str, int], Callable[[], None]] | None = None,
@@ -286,7 +304,8 @@ def arso_study(
             startv = np.zeros(k)  # terms ascend, so the level below always fits
             startv[: prev_x.size] = prev_x
             lev = _run_level(obj1, startv, prev_J, k, m1, restarts=restarts, jitter=jitter, ss=next(level_seeds),
-                             workers=workers, executor=executor, progress=advance, options=options)
+                             workers=workers, executor=executor, progress=advance, options=options,
+                             classical=classical_starts)
             levels[(m1, k)] = lev
             prev_x, prev_J = lev.lambdas, lev.J
         if m2:
@@ -295,7 +314,7 @@ def arso_study(
                 startv = levels[(m1, k)].lambdas
                 lev = _run_level(obj2, startv, obj2(startv), k, m2, restarts=restarts, jitter=jitter,
                                  ss=next(level_seeds), workers=workers, executor=executor, progress=advance,
-                                 options=options)
+                                 options=options, classical=classical_starts)
                 levels[(m2, k)] = lev
     finally:
         if executor is not None:
@@ -316,6 +335,7 @@ def arso_study(
             run(label, lev.lambdas, man, T)
         run("forward-difference", "forward-difference", man, T)
         run("ab-2", "ab-2", man, T)
+        run("ab-3", "ab-3", man, T)
         for c in compare:
             run(c, c, man, T_compare)
 
@@ -336,7 +356,7 @@ def arso_study(
     advance()
 
     settings = dict(options, T=T, T_compare=T_compare, terms=list(terms), restarts=restarts, seed=seed,
-                    workers=workers, start=start, jitter=jitter, maneuvers=names)
+                    workers=workers, start=start, jitter=jitter, maneuvers=names, classical_starts=classical_starts)
     settings["bounds"] = list(settings["bounds"])
     return ARSOStudy(
         model_name=model.name,

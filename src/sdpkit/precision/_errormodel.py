@@ -193,19 +193,14 @@ class ErrorModel:
         return np.asarray(self.truncation(h)) + np.asarray(self.roundoff(h, "median"))
 
     def h_optimum(self) -> float:
-        """The step minimising :meth:`total` (golden-section search in log h)."""
-        lo, hi = math.log(self.h_cross) - 6.0, math.log(self.h_cross) + 6.0
-        f = lambda s: float(self.total(math.exp(s)))  # noqa: E731
-        g = (math.sqrt(5) - 1) / 2
-        a, b = lo, hi
-        c, d = b - g * (b - a), a + g * (b - a)
-        for _ in range(100):
-            if f(c) < f(d):
-                b = d
-            else:
-                a = c
-            c, d = b - g * (b - a), a + g * (b - a)
-        return math.exp((a + b) / 2)
+        """The step minimising :meth:`total` (a log grid of 0.1 % spacing around the
+        crossing, then a parabola through the least point and its neighbours)."""
+        s = np.linspace(-6.0, 6.0, 12001) + math.log(self.h_cross)
+        v = np.log(self.total(np.exp(s)))
+        j = int(np.clip(np.argmin(v), 1, s.size - 2))
+        d = v[j - 1] - 2 * v[j] + v[j + 1]
+        off = 0.5 * (v[j - 1] - v[j + 1]) / d if d > 0 else 0.0
+        return math.exp(s[j] + off * (s[1] - s[0]))
 
 
 def error_model(order: int, w_c: complex, *, nb: float | None = None, u: float | None = None,

@@ -120,7 +120,10 @@ def _as_float_array(x: Any, what: str) -> np.ndarray:
         raise ValueError(f"{what} must be real, got complex values")
     if arr.dtype.kind not in "biuf":
         raise ValueError(f"{what} must be real numbers, got dtype {arr.dtype}")
-    return np.ascontiguousarray(arr, dtype=np.float64)
+    arr = np.asarray(arr, dtype=np.float64)
+    if arr.ndim and not arr.flags.c_contiguous:
+        arr = np.ascontiguousarray(arr)
+    return arr
 
 
 def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
@@ -199,12 +202,6 @@ class Format:
         r = canonical_rounding(rounding)
         return 2.0 ** (-self.t) if r == "nearest" else 2.0 ** (1 - self.t)
 
-    @property
-    def bits(self) -> int:
-        """Storage bits of an IEEE-style encoding: sign + exponent field + t-1 fraction bits."""
-        n_exp = int(np.ceil(np.log2(self.emax - self.emin + 3)))
-        return 1 + n_exp + self.t - 1
-
     # ------------------------------------------------------------ rounding
     def round(self, x: Any, rounding: str = "nearest", rng: Any = None):
         """Round float64 values to this format (one correct rounding of each double).
@@ -226,9 +223,7 @@ class Format:
     def contains(self, x: Any) -> np.ndarray:
         """Element-wise: is each value exactly representable (NaN and infinities: True)?"""
         arr = _as_float_array(x, "x")
-        r = self.round(arr, "zero")
-        r = np.asarray(r)
-        return (r == arr) | np.isnan(arr) | ((self.overflow == "saturate") & np.isinf(arr))
+        return (np.asarray(self.round(arr, "zero")) == arr) | np.isnan(arr)
 
     # ------------------------------------------------------------ arithmetic
     def _binop(self, op: int, a: Any, b: Any, rounding: str, rng: Any):

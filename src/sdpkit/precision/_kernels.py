@@ -46,7 +46,7 @@ _TWO53 = 9007199254740992.0
 _SPLIT = 134217729.0  # 2**27 + 1, Dekker's splitter for 53-bit doubles
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def bitlen(n):
     """Number of bits of a non-negative int64 (0 for 0)."""
     b = 0
@@ -71,7 +71,7 @@ def bitlen(n):
     return b + n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def splitmix63(state):
     """Next 63-bit random integer from a SplitMix64 state ``state[0]`` (uint64), advanced."""
     z = state[0] + np.uint64(0x9E3779B97F4A7C15)
@@ -87,20 +87,20 @@ _FRAC = 0xFFFFFFFFFFFFF  # 52 fraction bits
 _HIDDEN = 0x10000000000000  # 2**52
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _bits(x):
     return np.float64(x).view(np.int64)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _from_bits(b):
     return np.int64(b).view(np.float64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _overflow(neg, t, emax, sat, mode):
     """The result of an overflow: the largest finite value or an infinity, by mode."""
-    maxf = _from_bits(((emax + 1023) << 52) | (((int64(1) << t) - 2) << (53 - t)) & _ABS)
+    maxf = _from_bits(((emax + 1023) << 52) | (((int64(1) << (t - 1)) - 1) << (53 - t)))
     if sat or mode == ZERO:
         big = maxf
     elif mode == UP:
@@ -112,7 +112,7 @@ def _overflow(neg, t, emax, sat, mode):
     return -big if neg else big
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _compose(neg, K, q):
     """The double ``(-1)**neg * K * 2**q`` (exact: the caller guarantees it is a double)."""
     if K == 0:
@@ -132,7 +132,7 @@ def _compose(neg, K, q):
     return _from_bits(b)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
     """Round ``(x + tail) * 2**shift`` to the format; ``x`` finite and non-zero.
 
@@ -151,7 +151,9 @@ def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
         if d == 0 or rem != 0:
             # branch-free within a mode: add an increment, drop the low bits
             if mode == NEAREST:
-                adj = int64(d > 0) | (int64(d == 0) & ((a >> sh) & 1))
+                # the last kept bit (t = 1 keeps only the leading bit, which is odd)
+                lsb = ((a >> sh) & 1) | int64(t == 1)
+                adj = int64(d > 0) | (int64(d == 0) & lsb)
                 inc = (int64(1) << (sh - 1)) - 1 + adj
             elif mode == STOCHASTIC:
                 inc = int64(r63 < (((rem << 2) + 2 * d) << (61 - sh))) << sh
@@ -230,13 +232,13 @@ def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
     return _compose(neg, K, q)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _direction(s, tail):
     """+1 if the tail increases |s|, -1 if it decreases it, 0 if it is zero (branch-free)."""
     return (int64(tail > 0.0) - int64(tail < 0.0)) * (int64(s > 0.0) - int64(s < 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
     """Round one double to the format (NaN, infinities and zeros pass unchanged)."""
     if x != x or x == 0.0 or math.isinf(x):
@@ -244,7 +246,7 @@ def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
     return round_core(x, 0, 0, t, emin, emax, sub, sat, mode, r63)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _two_prod_err(a, b, p):
     """The exact error ``a*b - p`` of ``p = RN(a*b)`` (Dekker; no FMA), when neither
     the split overflows nor the error underflows (the callers make sure)."""
@@ -257,13 +259,13 @@ def _two_prod_err(a, b, p):
     return ((ah * bh - p) + ah * bl + al * bh) + al * bl
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _two_prod(a, b):
     p = a * b
     return p, _two_prod_err(a, b, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a + b`` (both doubles) in the format."""
     s = a + b
@@ -276,46 +278,48 @@ def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
         return s
     if s != s:
         return s
+    shift = 0
     if math.isinf(s):
         if math.isinf(a) or math.isinf(b):
             return s
         # overflow of the double sum: halve both (exact at these magnitudes)
-        a2 = a * 0.5
-        b2 = b * 0.5
-        s = a2 + b2
-        bb = s - a2
-        err = (a2 - (s - bb)) + (b2 - bb)
-        return round_core(s, _direction(s, err), 1, t, emin, emax, sub, sat, mode, r63)
+        a = a * 0.5
+        b = b * 0.5
+        s = a + b
+        shift = 1
     bb = s - a
     err = (a - (s - bb)) + (b - bb)
-    return round_core(s, _direction(s, err), 0, t, emin, emax, sub, sat, mode, r63)
+    return round_core(s, _direction(s, err), shift, t, emin, emax, sub, sat, mode, r63)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a - b``."""
     return add_scalar(a, -b, t, emin, emax, sub, sat, mode, r63)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a * b``."""
     p = a * b
     ap = abs(p)
+    shift = 0
     if ap > 1e-290 and ap < 1e300 and abs(a) < 1e290 and abs(b) < 1e290:
         # TwoProd is exact here: no overflow in the split, no underflow in the error
         err = _two_prod_err(a, b, p)
-        return round_core(p, _direction(p, err), 0, t, emin, emax, sub, sat, mode, r63)
-    if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
-        return p
-    # extreme magnitudes: scale both operands to [0.5, 1) and carry the exponent
-    ma, ea = math.frexp(a)
-    mb, eb = math.frexp(b)
-    p, err = _two_prod(ma, mb)
-    return round_core(p, _direction(p, err), ea + eb, t, emin, emax, sub, sat, mode, r63)
+    else:
+        if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
+            return p
+        # extreme magnitudes: scale both operands to [0.5, 1) and carry the exponent
+        ma, ea = math.frexp(a)
+        mb, eb = math.frexp(b)
+        p = ma * mb
+        err = _two_prod_err(ma, mb, p)
+        shift = ea + eb
+    return round_core(p, _direction(p, err), shift, t, emin, emax, sub, sat, mode, r63)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a / b`` (the tail's sign from the exact residual)."""
     if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
@@ -329,7 +333,7 @@ def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     return round_core(q, _direction(q, tail), ea - eb, t, emin, emax, sub, sat, mode, r63)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded square root (the tail's sign from the exact residual a - s*s)."""
     if a != a or a == 0.0:  # NaN, and sqrt(-0) = -0
@@ -354,7 +358,7 @@ def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
 # ---------------------------------------------------------------- vectorized drivers
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
     """``ob[i] = bits(round(x[i]))`` on the int64 views of float64 arrays.
 
@@ -380,7 +384,7 @@ def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
                 continue
             neg = u < 0
             if mode == NEAREST:
-                a2 = (a + half_m1 + ((a >> sh) & 1)) & keep
+                a2 = (a + half_m1 + (((a >> sh) & 1) | int64(t == 1))) & keep
             elif mode == ZERO:
                 a2 = a & keep
             elif mode == UP:
@@ -400,7 +404,7 @@ def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
             ob[i] = _bits(round_core(_from_bits(u), 0, 0, t, emin, emax, sub, sat, mode, r))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def binop_array(op, a, b, out, t, emin, emax, sub, sat, mode, rnd):
     """Element-wise correctly rounded op: 0 add, 1 sub, 2 mul, 3 div."""
     stoch = mode == STOCHASTIC
@@ -416,7 +420,7 @@ def binop_array(op, a, b, out, t, emin, emax, sub, sat, mode, rnd):
             out[i] = div_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
     stoch = mode == STOCHASTIC
     for i in range(a.size):
@@ -428,24 +432,24 @@ def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
 # (kept in this file: numba's cache only notices changes to a function's own file)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rnd(mode, state):
     if mode == STOCHASTIC:
         return splitmix63(state)
     return int64(0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _add(a, b, fp, state):
     return add_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _mul(a, b, fp, state):
     return mul_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _deriv_e(A, B, x, u, f, fp, state):
     n = A.shape[0]
     m = B.shape[1]
@@ -458,10 +462,10 @@ def _deriv_e(A, B, x, u, f, fp, state):
         f[i] = acc
 
 
-@njit(cache=True)
-def _rk4_step_e(A, B, x, u0, uh, u1, h2, h1, h6, fp, state, k1, k2, k3, k4, xs):
+@njit(cache=True, error_model="numpy")
+def _rk4_step_e(A, B, x, uh, u1, h2, h1, h6, fp, state, k1, k2, k3, k4, xs):
+    """One RK4 step from x (updated in place); ``k1 = f(x, u(t))`` is given."""
     n = x.size
-    _deriv_e(A, B, x, u0, k1, fp, state)
     for j in range(n):
         xs[j] = _add(x[j], _mul(h2, k1[j], fp, state), fp, state)
     _deriv_e(A, B, xs, uh, k2, fp, state)
@@ -478,12 +482,14 @@ def _rk4_step_e(A, B, x, u0, uh, u1, h2, h1, h6, fp, state, k1, k2, k3, k4, xs):
         x[j] = _add(x[j], _mul(h6, s, fp, state), fp, state)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sim_linear_emulated(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, fp, state, X):
     """Emulated linear simulation; ``kind`` 0 multistep (coefficients ``c``), 1 rk4.
 
     ``U[k]``: input at k*T, ``Uh[k]``: input at k*T + T/2, ``rkc = (T/2, T, T/6)``
-    stored; the first ``n_start`` steps of a multistep method are RK4 steps.
+    stored; the first ``n_start`` steps of a multistep method are RK4 steps. Each step
+    evaluates f(k) once: it is both the newest derivative of the multistep history and
+    RK4's k1.
     """
     n = A.shape[0]
     p = c.size
@@ -491,29 +497,22 @@ def sim_linear_emulated(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, fp, sta
     X[0, :] = x
     F = np.zeros((p, n))
     f = np.empty(n)
-    k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
     k4 = np.empty(n)
     xs = np.empty(n)
     for k in range(n_steps):
-        if kind == 1 or k < n_start:
-            if kind == 0:
-                _deriv_e(A, B, x, U[k], f, fp, state)
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = f
-            _rk4_step_e(A, B, x, U[k], Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], fp, state,
-                        k1, k2, k3, k4, xs)
+        _deriv_e(A, B, x, U[k], f, fp, state)
+        if k == 0:
+            for i in range(p):
+                F[i, :] = f
         else:
-            _deriv_e(A, B, x, U[k], f, fp, state)
-            if k == 0:
-                for i in range(p):
-                    F[i, :] = f
-            else:
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = f
+            for i in range(p - 1, 0, -1):
+                F[i, :] = F[i - 1, :]
+            F[0, :] = f
+        if kind == 1 or k < n_start:
+            _rk4_step_e(A, B, x, Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], fp, state, f, k2, k3, k4, xs)
+        else:
             for j in range(n):
                 d = _mul(c[0], F[0, j], fp, state)
                 for i in range(1, p):
@@ -522,7 +521,7 @@ def sim_linear_emulated(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, fp, sta
         X[k + 1, :] = x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _deriv_n(A, B, x, u, f):
     n = A.shape[0]
     m = B.shape[1]
@@ -535,10 +534,9 @@ def _deriv_n(A, B, x, u, f):
         f[i] = acc
 
 
-@njit(cache=True)
-def _rk4_step_n(A, B, x, u0, uh, u1, h2, h1, h6, k1, k2, k3, k4, xs):
+@njit(cache=True, error_model="numpy")
+def _rk4_step_n(A, B, x, uh, u1, h2, h1, h6, k1, k2, k3, k4, xs):
     n = x.size
-    _deriv_n(A, B, x, u0, k1)
     for j in range(n):
         xs[j] = x[j] + h2 * k1[j]
     _deriv_n(A, B, xs, uh, k2)
@@ -555,7 +553,7 @@ def _rk4_step_n(A, B, x, u0, uh, u1, h2, h1, h6, k1, k2, k3, k4, xs):
         x[j] = x[j] + h6 * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sim_linear_native(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, X):
     """The same loop as :func:`sim_linear_emulated` in the arrays' own dtype."""
     n = A.shape[0]
@@ -564,28 +562,22 @@ def sim_linear_native(A, B, U, Uh, x0, c, rkc, kind, n_start, n_steps, X):
     X[0, :] = x
     F = np.zeros((p, n), A.dtype)
     f = np.empty(n, A.dtype)
-    k1 = np.empty(n, A.dtype)
     k2 = np.empty(n, A.dtype)
     k3 = np.empty(n, A.dtype)
     k4 = np.empty(n, A.dtype)
     xs = np.empty(n, A.dtype)
     for k in range(n_steps):
-        if kind == 1 or k < n_start:
-            if kind == 0:
-                _deriv_n(A, B, x, U[k], f)
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = f
-            _rk4_step_n(A, B, x, U[k], Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], k1, k2, k3, k4, xs)
+        _deriv_n(A, B, x, U[k], f)
+        if k == 0:
+            for i in range(p):
+                F[i, :] = f
         else:
-            _deriv_n(A, B, x, U[k], f)
-            if k == 0:
-                for i in range(p):
-                    F[i, :] = f
-            else:
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = f
+            for i in range(p - 1, 0, -1):
+                F[i, :] = F[i - 1, :]
+            F[0, :] = f
+        if kind == 1 or k < n_start:
+            _rk4_step_n(A, B, x, Uh[k], U[k + 1], rkc[0], rkc[1], rkc[2], f, k2, k3, k4, xs)
+        else:
             for j in range(n):
                 d = c[0] * F[0, j]
                 for i in range(1, p):

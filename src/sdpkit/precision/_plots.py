@@ -25,6 +25,10 @@ def _colors(names: Sequence[str]) -> dict[str, str]:
     return {n: cyc[i % len(cyc)] for i, n in enumerate(dict.fromkeys(names))}
 
 
+def _legend(ax) -> None:
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+
+
 def _style(study: WordLengthStudy):
     col = _colors([c.format for c in study.curves])
     mk = {m: _MARKERS[i % len(_MARKERS)] for i, m in enumerate(dict.fromkeys(c.method for c in study.curves))}
@@ -37,7 +41,7 @@ def plot_state_errors(study: WordLengthStudy, state: int) -> Figure:
     if not 0 <= state < len(study.state_names):
         raise ValueError(f"state must be an index 0..{len(study.state_names) - 1}, got {state}")
     col, mk = _style(study)
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.8), layout="constrained")
     ax = fig.subplots()
     for c in study.curves:
         e = c.state_error[:, state]
@@ -50,14 +54,14 @@ def plot_state_errors(study: WordLengthStudy, state: int) -> Figure:
     ax.set_ylabel("mean |error| / range")
     ax.set_title(f"state {study.state_names[state]}: total error against sampling frequency")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    _legend(ax)
     return fig
 
 
 def plot_total_errors(study: WordLengthStudy) -> Figure:
     """Total error (mean over the states) against sampling frequency, every configuration."""
     col, mk = _style(study)
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.8), layout="constrained")
     ax = fig.subplots()
     for c, o in zip(study.curves, study.optimum):
         ax.loglog(1.0 / c.h, c.error, _STYLES.get(c.rounding, "-"), color=col[c.format], marker=mk[c.method],
@@ -68,7 +72,7 @@ def plot_total_errors(study: WordLengthStudy) -> Figure:
     ax.set_ylabel("mean over states of mean |error| / range")
     ax.set_title("total error (rings: a minimum inside the range)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    _legend(ax)
     return fig
 
 
@@ -76,7 +80,7 @@ def plot_error_model(z: np.ndarray, orders: Sequence[int] = (1, 2), nbs: Sequenc
     """The report's Fig. 2-1: truncation (eqs. 2-7, 2-9) and round-off bounds
     (eqs. 2-12, 2-13) against h w_c, with the crossings marked."""
     z = np.asarray(z, dtype=float)
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.8), layout="constrained")
     ax = fig.subplots()
     for k, p in enumerate(orders):
         ax.loglog(z, truncation_error(z, p), color=f"C{k}", lw=1.6, label=f"truncation, order {p}")
@@ -89,7 +93,7 @@ def plot_error_model(z: np.ndarray, orders: Sequence[int] = (1, 2), nbs: Sequenc
     ax.set_ylabel("relative error per step")
     ax.set_title("Fig. 2-1: truncation against round-off (dots: crossings)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend(ax)
     return fig
 
 
@@ -100,7 +104,7 @@ def plot_model_vs_simulation(study: WordLengthStudy, method: str) -> Figure:
     if not curves:
         raise ValueError(f"the study has no curves for method {method!r}")
     col = _colors([c.format for c in study.curves])
-    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    fig = Figure(figsize=(9.5, 4.8), layout="constrained")
     ax = fig.subplots()
     w = abs(study.w_c)
     zmin, zmax = float(study.h.min()) * w, float(study.h.max()) * w
@@ -117,10 +121,11 @@ def plot_model_vs_simulation(study: WordLengthStudy, method: str) -> Figure:
             seen.add(m.u)
             ax.loglog(zz, m.roundoff(zz / w), color=col[c.format], ls=":", lw=1,
                       label=f"round-off bound Nb = {m.nb:g}")
-            ax.axvline(m.z_cross, color=col[c.format], lw=0.6, alpha=0.6)
+            if zz[0] <= m.z_cross <= zz[-1]:
+                ax.axvline(m.z_cross, color=col[c.format], lw=0.6, alpha=0.6)
     ax.set_xlabel("|T w_c|")
     ax.set_ylabel("error")
     ax.set_title(f"{method}: analytic model (lines) and simulation (markers); vertical: crossings")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    _legend(ax)
     return fig

@@ -4,10 +4,11 @@ The word-length study needs the exact states at up to 10**5 .. 10**6 sampling in
 for each of many steps T. This is :func:`sdpkit.reference` specialised for that case
 (states instead of outputs, a step input, a uniform grid): the same augmented matrix
 exponential, ``d/dt [x; w] = [[A, B], [0, 0]] [x; w]`` with ``w = amplitude``, computed in
-float64, anchored with a fresh ``expm(M * t_j)`` every :data:`BLOCK` steps and filled in
-between with the powers ``expm(M T)**i`` (i < BLOCK) applied to all anchors at once.
-It agrees with :func:`sdpkit.reference` to about 1e-13 relative (checked in the tests);
-the batching makes it one to two orders of magnitude faster on long grids.
+float64, anchored with a fresh ``expm(M * t)`` every BLOCK**2 steps and filled in
+between with powers of ``expm(M T)`` and ``expm(M BLOCK T)`` applied to all anchors at
+once. Against a 30-digit mpmath solution it is within 1e-14 relative at 10**5 steps
+(checked in the tests); the batching makes it one to two orders of magnitude faster than
+:func:`sdpkit.reference` on long grids.
 """
 
 from __future__ import annotations
@@ -32,7 +33,13 @@ def _augmented(A: np.ndarray, B: np.ndarray, amplitude: np.ndarray) -> tuple[np.
 
 def step_states(A: np.ndarray, B: np.ndarray, amplitude, T: float, n_steps: int) -> np.ndarray:
     """Exact states ``x(k T)``, k = 0..n_steps, for ``x' = A x + B u``, ``x(0) = 0`` and a
-    step ``u = amplitude`` (a number, or one per input) applied at t = 0."""
+    step ``u = amplitude`` (a number, or one per input) applied at t = 0.
+
+    Two levels of blocks keep both the cost and the error small: ``z(k T)`` is
+    ``Phi**i @ Q**j @ S_s`` with ``k = (s*L + j)*L + i``, ``Phi = expm(M T)``,
+    ``Q = expm(M L T)``, ``S_s = expm(M s L**2 T) z0`` and L = :data:`BLOCK`, every power
+    formed by at most L products (error ~ 2 L eps) and one ``expm`` per L**2 steps.
+    """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     if B.ndim == 1:
@@ -40,18 +47,22 @@ def step_states(A: np.ndarray, B: np.ndarray, amplitude, T: float, n_steps: int)
     amp = np.broadcast_to(np.asarray(amplitude, dtype=float).reshape(-1), (B.shape[1],)).copy()
     n = A.shape[0]
     M, z0 = _augmented(A, B, amp)
-    q = M.shape[0]
     N = int(n_steps) + 1
-    L = min(BLOCK, N)
-    Phi = sla.expm(M * T)
-    # powers Phi**i, i = 0..L-1, stacked (L, q, q)
+    L = BLOCK
+    P = _powers(sla.expm(M * T), min(L, N))  # (L, q, q)
+    n_blocks = -(-N // L)
+    Qp = _powers(sla.expm(M * (L * T)), min(L, n_blocks))
+    n_super = -(-n_blocks // L)
+    S = np.array([z0 if s == 0 else sla.expm(M * (s * L * L * T)) @ z0 for s in range(n_super)])
+    anchors = np.einsum("jab,sb->sja", Qp, S).reshape(-1, M.shape[0])[:n_blocks]
+    Z = np.einsum("lab,jb->jla", P, anchors).reshape(-1, M.shape[0])[:N]
+    return np.ascontiguousarray(Z[:, :n])
+
+
+def _powers(Phi: np.ndarray, L: int) -> np.ndarray:
+    q = Phi.shape[0]
     P = np.empty((L, q, q))
     P[0] = np.eye(q)
     for i in range(1, L):
         P[i] = Phi @ P[i - 1]
-    n_blocks = -(-N // L)
-    anchors = np.empty((n_blocks, q))
-    for j in range(n_blocks):
-        anchors[j] = z0 if j == 0 else sla.expm(M * (j * L * T)) @ z0
-    Z = np.einsum("lab,jb->jla", P, anchors).reshape(n_blocks * L, q)[:N]
-    return np.ascontiguousarray(Z[:, :n])
+    return P

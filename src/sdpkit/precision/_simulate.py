@@ -181,17 +181,16 @@ class Simulation:
 # ---------------------------------------------------------------- compiled kernels
 
 
-@njit
+@njit(error_model="numpy")
 def _model_eval(f, x, u, t, ops, out):
     r = f(x, u, t, ops)
     for i in range(out.size):
         out[i] = r[i]
 
 
-@njit
-def _model_rk4(f, ops, x, u0, uh, u1, t0, th, t1, h2, h1, h6, k1, k2, k3, k4, xs):
+@njit(error_model="numpy")
+def _model_rk4(f, ops, x, uh, u1, th, t1, h2, h1, h6, k1, k2, k3, k4, xs):
     n = x.size
-    _model_eval(f, x, u0, t0, ops, k1)
     for j in range(n):
         xs[j] = ops.add(x[j], ops.mul(h2, k1[j]))
     _model_eval(f, xs, uh, th, ops, k2)
@@ -208,38 +207,32 @@ def _model_rk4(f, ops, x, u0, uh, u1, t0, th, t1, h2, h1, h6, k1, k2, k3, k4, xs
         x[j] = ops.add(x[j], ops.mul(h6, s))
 
 
-@njit
+@njit(error_model="numpy")
 def sim_model(f, ops, U, Uh, Tk, Th, x0, c, rkc, kind, n_start, n_steps, X):
-    """Simulation of ``x' = f(x, u, t, ops)`` with every operation through ``ops``."""
+    """Simulation of ``x' = f(x, u, t, ops)`` with every operation through ``ops``
+    (the loop of :func:`sdpkit.precision._kernels.sim_linear_emulated`)."""
     n = x0.size
     p = c.size
     x = x0.copy()
     X[0, :] = x
     F = np.zeros((p, n))
     fk = np.empty(n)
-    k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
     k4 = np.empty(n)
     xs = np.empty(n)
     for k in range(n_steps):
-        if kind == 1 or k < n_start:
-            if kind == 0:
-                _model_eval(f, x, U[k], Tk[k], ops, fk)
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = fk
-            _model_rk4(f, ops, x, U[k], Uh[k], U[k + 1], Tk[k], Th[k], Tk[k + 1],
-                       rkc[0], rkc[1], rkc[2], k1, k2, k3, k4, xs)
+        _model_eval(f, x, U[k], Tk[k], ops, fk)
+        if k == 0:
+            for i in range(p):
+                F[i, :] = fk
         else:
-            _model_eval(f, x, U[k], Tk[k], ops, fk)
-            if k == 0:
-                for i in range(p):
-                    F[i, :] = fk
-            else:
-                for i in range(p - 1, 0, -1):
-                    F[i, :] = F[i - 1, :]
-                F[0, :] = fk
+            for i in range(p - 1, 0, -1):
+                F[i, :] = F[i - 1, :]
+            F[0, :] = fk
+        if kind == 1 or k < n_start:
+            _model_rk4(f, ops, x, Uh[k], U[k + 1], Th[k], Tk[k + 1], rkc[0], rkc[1], rkc[2], fk, k2, k3, k4, xs)
+        else:
             for j in range(n):
                 d = ops.mul(c[0], F[0, j])
                 for i in range(1, p):
@@ -534,7 +527,7 @@ def simulate_model(
     return Simulation(tk, X, float(T), integ.name, fname, rname, startup)
 
 
-@njit
+@njit(error_model="numpy")
 def _store_all(ops, a, out):
     for i in range(a.size):
         out[i] = ops.store(a[i])

@@ -1,0 +1,114 @@
+"""ARSO against CMA-ES on the aircraft objective: evaluations and seconds to reach the same J.
+
+    python bench/bench_arso.py [--terms 2 3] [--seeds 3] [--max-trials 60000]
+
+For each number of coefficients and seed, on maneuver one at T = 0.5 s, from forward
+difference ([1, 0, ...]):
+
+1. ARSO with the report's vector criterion runs to its stop; "to reach" = its last
+   success (its final J). CMA-ES (the ``cma`` package, same start, sigma0 = 0.1) is
+   then asked for the same J in two senses:
+   - "dominate": a point at least as good in every element (CMA-ES minimizes
+     max_i J_i / J_arso_i until it is <= 1);
+   - "sum": the same value of sum_i J_i / range_i.
+2. ARSO with the scalarized criterion (sum_i J_i / range_i) and CMA-ES on that sum,
+   each to the larger of the two final values (a value both reach).
+
+Ratios are ARSO / CMA-ES (above 1: CMA-ES needs fewer). Seconds are wall time of the
+searches alone (the objective is compiled before timing); all runs share this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _last_success(res):
+    s = np.nonzero(res.history.success)[0]
+    i = int(s[-1]) if s.size else 0
+    return i + 1, float(res.history.seconds[i])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--terms", type=int, nargs="+", default=[2, 3])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--max-trials", type=int, default=60000)
+    ap.add_argument("--max-evals", type=int, default=20000, help="CMA-ES evaluation budget")
+    args = ap.parse_args(argv)
+
+    from sdpkit.nonlinear import (
+        DEFAULT_ARSO_OPTIONS,
+        OperatorObjective,
+        arso,
+        cmaes,
+        evaluations_to_reach,
+        load_model,
+    )
+
+    model = load_model(ROOT / "examples" / "aircraft_model.toml")
+    obj = OperatorObjective(model, "one", 0.5, start="steady")
+    obj([1.0, 0.0])  # compile outside the timings
+    w = obj.weights
+    opts = dict(DEFAULT_ARSO_OPTIONS, max_trials=args.max_trials)
+    print(f"# ARSO vs CMA-ES, aircraft maneuver 'one', T = 0.5 s; python {platform.python_version()}, "
+          f"{os.cpu_count()} CPUs, ARSO {opts}")
+    hdr = (f"{'k':>2} {'seed':>4} | {'ARSO evals':>10} {'s':>7} | {'CMA dominate':>12} {'s':>6} {'ratio':>7} | "
+           f"{'CMA sum':>12} {'s':>6} {'ratio':>7} || {'ARSO-sc evals':>13} {'s':>6} | {'CMA evals':>12} {'s':>6} {'ratio':>7}")
+    print(hdr)
+    print("-" * len(hdr))
+    ratios = {"dominate": [], "sum": [], "scalar": []}
+    tratios = {"dominate": [], "sum": [], "scalar": []}
+    for k in args.terms:
+        x0 = np.zeros(k)
+        x0[0] = 1.0
+        for seed in range(args.seeds):
+            a = arso(obj, x0, seed=seed, **opts)
+            ae, at = _last_success(a)
+            Jt = np.where(a.J > 0, a.J, np.inf)
+            cd = cmaes(obj, x0, sigma0=0.1, seed=seed, weights=1.0 / Jt, scalarization="max", target=1.0,
+                       max_evals=args.max_evals)
+            de, dt = evaluations_to_reach(cd.best_f, cd.seconds, 1.0)
+            cs = cmaes(obj, x0, sigma0=0.1, seed=seed, weights=w, max_evals=args.max_evals)
+            se, st = evaluations_to_reach(cs.best_f, cs.seconds, float(np.sum(w * a.J)))
+            # scalarized ARSO against CMA-ES on the same sum
+            sa = arso(obj, x0, seed=seed, criterion="scalar", weights=w, **opts)
+            target = max(sa.scalar, cs.f)
+            sae, sat = evaluations_to_reach(sa.best_scalar_history(), sa.history.seconds, target)
+            ce, ct = evaluations_to_reach(cs.best_f, cs.seconds, target)
+
+            def fmt(e, t, base_e, base_t, key):
+                if e is None:
+                    return f"{'not reached':>12} {'':>6} {'':>7}"
+                ratios[key].append(base_e / e)
+                tratios[key].append(base_t / t if t > 0 else np.nan)
+                return f"{e:>12d} {t:>6.3f} {base_e / e:>7.1f}"
+
+            row = (f"{k:>2} {seed:>4} | {ae:>10d} {at:>7.3f} | {fmt(de, dt, ae, at, 'dominate')} | "
+                   f"{fmt(se, st, ae, at, 'sum')} || {sae:>13d} {sat:>6.3f} | {fmt(ce, ct, sae, sat, 'scalar')}")
+            print(row)
+            print(f"      ARSO lambdas {np.round(a.x, 5).tolist()} ({a.successes} successes, {a.stop_reason}); "
+                  f"CMA-ES dominating {np.round(cd.x, 5).tolist()}; CMA-ES sum optimum {np.round(cs.x, 5).tolist()} "
+                  f"(sum {np.sum(cs.x):.5f}, J1 {cs.J[0]:.3g} ft)")
+            sys.stdout.flush()
+    print()
+    for key, label in (("dominate", "vector ARSO vs CMA-ES reaching a dominating J"),
+                       ("sum", "vector ARSO vs CMA-ES reaching the same sum(J/range)"),
+                       ("scalar", "scalar ARSO vs CMA-ES on sum(J/range)")):
+        r, t = np.array(ratios[key]), np.array(tratios[key])
+        if r.size:
+            print(f"median ratio ARSO/CMA-ES, {label}: evaluations {np.median(r):.1f}, time {np.nanmedian(t):.1f} "
+                  f"({r.size} cases)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,242 @@
+"""``[design.fo]`` in project files: FO designs, their comparison and report section.
+
+Keys of ``[design.fo]`` (all optional except ``T``)::
+
+    T = 0.3141592653589793          # design period (s)
+    grid = "0.35:7:20"              # rad/s: "start:stop:count", "log:start:stop:count" or a list
+    weights = "relative"            # or a list, one per frequency (default: equal)
+    zeros = 2                       # defaults for every case: NZ, NP, NCP, r, ...
+    poles = 2
+    complex_poles = 0
+    pole_radius = 0.9
+    exact_poles = false
+    min_phase = false
+    optimizer = "lbfgsb"            # lbfgsb, dfp, bfgs, slsqp
+    starts = 8
+    hops = 8
+    seed = 0
+    compare = ["tustin", "zoh", "matched"]   # methods (names or {method=..., label=..., options})
+    inputs = [{kind = "step"}, {kind = "ramp"}, {kind = "sine", amplitude = 1, frequency = 1}]
+    indices = ["mse", "max"]
+    t_final = 10.0
+    run_at = [0.1]                  # run the designed coefficients at other frame times (Fig. 1-6)
+
+    [[design.fo.cases]]             # one design per case (default: one case from the keys above)
+    label = "1-8"
+    zeros = 2
+    poles = 2
+    pole_radius = 0.730403
+
+A case takes ``label`` and any of the design keys above (``zeros`` .. ``seed``, ``grid``,
+``weights``); it inherits the rest from ``[design.fo]``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..methods import discretize
+from ..report import FigureItem, Section, Table
+from ..signals import signal_from_spec
+from ..study import method_specs
+from . import _plots_fo as plots
+from .fo import at_period, compare_responses, fo, frequency_error, frequency_grid
+
+__all__ = ["fo_sections"]
+
+_DESIGN_KEYS = ("zeros", "poles", "complex_poles", "pole_radius", "exact_poles", "min_phase", "optimizer",
+                "starts", "hops", "seed", "grid", "weights")
+_TOP_KEYS = set(_DESIGN_KEYS) | {"T", "compare", "inputs", "indices", "t_final", "run_at", "cases"}
+_CASE_KEYS = set(_DESIGN_KEYS) | {"label"}
+_DEFAULT_INPUTS = ({"kind": "step"}, {"kind": "ramp"}, {"kind": "sine", "amplitude": 1.0, "frequency": 1.0})
+
+
+def _factor_text(f: tuple[float, ...]) -> str:
+    terms = ["1"]
+    for k, c in enumerate(f[1:], start=1):
+        if c == 0:
+            continue
+        sign = "-" if c < 0 else "+"
+        terms.append(f"{sign} {abs(c):.6g} z^-{k}" if k > 1 else f"{sign} {abs(c):.6g} z^-1")
+    return "(" + " ".join(terms) + ")"
+
+
+def _factors_text(fs: tuple[tuple[float, ...], ...]) -> str:
+    return " ".join(_factor_text(f) for f in fs) if fs else "1"
+
+
+def _design(sys, T: float, spec: Mapping[str, Any], progress_key: str):
+    kw = {k: spec[k] for k in _DESIGN_KEYS if k in spec and k not in ("zeros", "poles", "complex_poles")}
+    return fo(sys, T, spec.get("zeros"), spec.get("poles"), spec.get("complex_poles"), **kw)
+
+
+def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
+    """Run the ``[design.fo]`` table of a project; returns its report sections."""
+    where = "design.fo"
+    t = dict(table)
+    unknown = set(t) - _TOP_KEYS
+    if unknown:
+        raise ctx.error(where, f"unknown keys {sorted(unknown)}; valid keys: {sorted(_TOP_KEYS)}")
+    if "T" not in t:
+        raise ctx.error(where, "needs the design period T (seconds)")
+    sys = ctx.system()
+    try:
+        T = float(t["T"])
+        if not (math.isfinite(T) and T > 0):
+            raise ValueError(f"T must be a number of seconds > 0, got {t['T']!r}")
+        base = {k: t[k] for k in _DESIGN_KEYS if k in t}
+        raw_cases = t.get("cases", [{}])
+        if not isinstance(raw_cases, list) or not raw_cases:
+            raise ValueError("cases must be a non-empty array of tables ([[design.fo.cases]])")
+        cases = []
+        for i, c in enumerate(raw_cases):
+            if not isinstance(c, Mapping):
+                raise ValueError(f"cases[{i}] must be a table")
+            bad = set(c) - _CASE_KEYS
+            if bad:
+                raise ValueError(f"cases[{i}]: unknown keys {sorted(bad)}; valid keys: {sorted(_CASE_KEYS)}")
+            spec = {**base, **{k: v for k, v in c.items() if k != "label"}}
+            cases.append((str(c.get("label", f"fo-{i + 1}" if len(raw_cases) > 1 else "fo")), spec))
+        labels = [c[0] for c in cases]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"case labels must be unique, got {labels}")
+        compare = method_specs(t.get("compare", ["tustin", "zoh", "matched"])) if t.get("compare", True) else []
+        inputs = [signal_from_spec(s, ctx.base_dir) for s in t.get("inputs", list(_DEFAULT_INPUTS))]
+        indices = [str(i) for i in t.get("indices", ["mse", "max"])]
+        t_final = float(t.get("t_final", 10.0))
+        run_at = [float(x) for x in np.atleast_1d(t.get("run_at", []))]
+        grid = frequency_grid(t.get("grid"), T)
+    except (ValueError, TypeError) as exc:
+        raise ctx.error(where, str(exc)) from None
+
+    advance = ctx.progress("FO designs", len(cases) * (1 + len(run_at)))
+    results = []
+    for label, spec in cases:
+        try:
+            res = _design(sys, T, spec, label)
+        except (ValueError, TypeError) as exc:
+            raise ctx.error(f"{where}.cases: {label}", str(exc)) from None
+        results.append((label, spec, res))
+        advance()
+
+    others = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        for ms in compare:
+            try:
+                others.append((ms.label, discretize(sys, T, ms.method, **dict(ms.options))))
+            except ValueError as exc:
+                raise ctx.error(where, f"compare method {ms.label!r}: {exc}") from None
+
+    # ---- the designs (the report's table) ----
+    rows = []
+    for label, spec, r in results:
+        c = r.cascade
+        rows.append((label, c.n_zeros, c.n_poles, c.n_complex_poles, r.radius, r.gain,
+                     _factors_text(r.numerator_factors), _factors_text(r.denominator_factors), r.cost,
+                     r.iterations, bool(r.converged), float(r.spectral_radius)))
+    design_table = Table(
+        ("case", "NZ", "NP", "NCP", "radius r", "K", "numerator factors", "denominator factors", "E",
+         "iterations", "converged", "max |pole|"),
+        rows, caption=(f"FO designs at T = {T:g} s: Hd(z) = K * numerator / denominator (eq. 1-2); "
+                       "E of eq. 1-1 on each case's grid"),
+        export="fo_designs")
+
+    # ---- frequency error on the common grid ----
+    ferr_rows = [(label, frequency_error(r.model, sys, grid)) for label, _, r in results]
+    ferr_rows += [(lab, frequency_error(m, sys, grid)) for lab, m in others]
+    ferr_table = Table(("model", "E"), ferr_rows,
+                       caption=f"E = sum |H(jw) - Hd(e^(jwT))|^2 on the grid {grid.min():g}..{grid.max():g} rad/s "
+                               f"({grid.size} points), T = {T:g} s")
+
+    # ---- time-domain errors at T ----
+    models = [(label, r.model) for label, _, r in results] + others
+    try:
+        recs = compare_responses(sys, models, inputs, t_final, indices)
+    except ValueError as exc:
+        raise ctx.error(where, str(exc)) from None
+    in_labels = [s.label for s in inputs]
+    cols = ["model"] + [f"{idx} ({inp})" for inp in in_labels for idx in indices]
+    td_rows = []
+    for label, _ in models:
+        row = [label]
+        for inp in in_labels:
+            rr = next(x for x in recs if x.label == label and x.input == inp)
+            row += [rr.errors[idx] for idx in indices]
+        td_rows.append(tuple(row))
+    td_table = Table(tuple(cols), td_rows, caption=f"time-domain errors at T = {T:g} s against the exact response "
+                                                   f"(0..{t_final:g} s)", export="fo_time_errors")
+    records = [{"method": x.label, "T": x.T, "input": x.input, "index": idx, "value": x.errors[idx],
+                "stable": x.stable} for x in recs for idx in indices]
+
+    # ---- designed at T, run at T' (Fig. 1-6) ----
+    off_tables, off_figs, off_data = [], [], {}
+    for j, T2 in enumerate(run_at):
+        mods = []
+        for label, spec, r in results:
+            mods.append((f"{label} designed at {T:g}, run at {T2:g}", at_period(r.model, T2)))
+            spec2 = dict(spec)
+            if spec2.get("pole_radius") is not None:
+                # the same continuous decay rate: r = e^{sigma T} -> e^{sigma T2}
+                spec2["pole_radius"] = min(1.0, float(spec2["pole_radius"]) ** (T2 / T))
+            try:
+                r2 = _design(sys, T2, spec2, label)
+            except ValueError:  # e.g. the case's grid is above the Nyquist frequency of T2
+                r2 = _design(sys, T2, {k: v for k, v in spec2.items() if k != "grid"}, label)
+            mods.append((f"{label} designed at {T2:g}", r2.model))
+            advance()
+        try:
+            mods.append((f"tustin at {T2:g}", discretize(sys, T2, "tustin")))
+            orec = compare_responses(sys, mods, inputs, t_final, indices)
+        except ValueError as exc:
+            raise ctx.error(where, f"run_at {T2:g}: {exc}") from None
+        rows2 = []
+        for label, _ in mods:
+            row = [label]
+            for inp in in_labels:
+                rr = next(x for x in orec if x.label == label and x.input == inp)
+                row += [rr.errors[idx] for idx in indices]
+            rows2.append(tuple(row))
+        off_tables.append(Table(tuple(cols), rows2, caption=(
+            f"the coefficients designed at T = {T:g} s run as a difference equation at T = {T2:g} s, against a "
+            f"design at {T2:g} s (radius r^(T'/T), the same continuous decay rate) and Tustin (exact reference at "
+            f"the {T2:g} s instants)")))
+        first = in_labels[0]
+        off_figs.append(FigureItem(f"fo_off_period_{j}", plots.plot_fo_off_period(
+            [x for x in orec if x.input == first], f"designed at T = {T:g} s, run at T = {T2:g} s ({first})"),
+            f"report Fig. 1-6: error against the exact response, input {first}"))
+        off_data[f"{T2:g}"] = [{"model": x.label, "input": x.input, **x.errors} for x in orec]
+        records += [{"method": x.label, "T": x.T, "input": x.input, "index": idx, "value": x.errors[idx],
+                     "stable": x.stable} for x in orec for idx in indices]
+
+    # ---- figures ----
+    figs = [FigureItem("fo_bode", plots.plot_fo_bode(sys, models, grid, title=f"FO models at T = {T:g} s"),
+                       "Bode magnitude and phase: FO designs, the comparison methods and the continuous system "
+                       "(shaded: the FO grid; dotted: Nyquist)")]
+    for i, inp in enumerate(in_labels):
+        figs.append(FigureItem(f"fo_responses_{i}", plots.plot_fo_responses(recs, inp, f"responses to {inp} at T = {T:g} s"),
+                               f"responses to {inp} against the exact response"))
+    figs += off_figs
+    figs.append(FigureItem("fo_history", plots.plot_fo_history([(lab, r) for lab, _, r in results]),
+                           "E per iteration (best start, then the polish)"))
+
+    ss = results[0][2].steady_state
+    text = (
+        f"Frequency-domain optimal discrete models (report Part I 1.1.1) of {sys.name or 'the system'} at "
+        f"T = {T:g} s: the cascade of eq. 1-2 fitted to H(jw) by minimizing E = sum |H(jw) - Hd(e^(jwT))|^2 "
+        f"(eq. 1-1) over the zero coefficients and the pole radii/angles, free poles inside |z| <= r "
+        f"(eq. 1-6) or mapped exactly (eq. 1-5). The gain follows the steady-state condition ({ss}).\n\n"
+        "Each design is the best of several starts (seeded) polished with analytic gradients; the table "
+        "gives K and the factors in powers of z^-1 the report's way.")
+    data = {"T": T, "grid": grid, "cases": {label: r.as_dict() for label, _, r in results},
+            "frequency_error": dict(ferr_rows),
+            "time_errors": [{"model": x.label, "input": x.input, **x.errors} for x in recs]}
+    if off_data:
+        data["run_at"] = off_data
+    return [Section(title="Frequency-domain optimal models (FO)", text=text,
+                    tables=(design_table, ferr_table, td_table, *off_tables), figures=tuple(figs),
+                    data=data, records=tuple(records), key="design.fo")]

@@ -1,0 +1,196 @@
+"""Report sections, figures and the project-file handler of the time-domain designer.
+
+- :func:`plot_zone`: the report's Fig. 1-7 idea, the zone of half-width ``eta`` around the
+  exact response that holds the simulated one, both responses, and the error against
+  ``+-eta`` (a figure from a computed :class:`~sdpkit.design.td.Zone`; no computation);
+- :func:`td_section`: one report section for a :class:`~sdpkit.design.td.TDResult`;
+- :func:`ranking_section`: the ranking table (:func:`~sdpkit.design.td.ranking`);
+- :func:`project_section`: the ``[design.td]`` table of a project file.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Mapping
+
+from ..report import FigureItem, Section, Table
+from .td import CRITERIA, Ranking, TDResult, Zone, ranking, td, zone
+
+__all__ = ["plot_zone", "td_section", "ranking_section", "project_section", "TD_KEYS"]
+
+#: keys of a ``[design.td]`` table
+TD_KEYS = ("T", "zeros", "poles", "complex_poles", "exact_poles", "pole_radius", "criterion", "inputs",
+           "t_final", "weights", "combined", "gain_rule", "normalize", "max_iter", "rank", "compare", "fo",
+           "title")
+
+
+def plot_zone(z: Zone, title: str = ""):
+    """Both responses in the zone ``exact +- eta`` (top) and the error against ``+-eta``."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    eta = z.half_width
+    ax.fill_between(z.t, z.exact - eta, z.exact + eta, color="tab:blue", alpha=0.18, lw=0,
+                    label=f"zone exact +- {eta:.3g}")
+    ax.plot(z.t, z.exact, "k-", lw=1.4, label="exact")
+    ax.plot(z.t, z.simulated, ".", ms=3, color="tab:red", label=f"model ({z.label})")
+    ax.set_ylabel("output")
+    ax.set_title(title or f"min-max zone, input {z.input}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    e = z.simulated - z.exact
+    ax2.plot(z.t, e, ".-", ms=2, lw=0.7, color="tab:red")
+    ax2.axhline(eta, color="tab:blue", lw=0.8, ls="--")
+    ax2.axhline(-eta, color="tab:blue", lw=0.8, ls="--")
+    ax2.set_xlabel("t (s)")
+    ax2.set_ylabel("error")
+    ax2.grid(alpha=0.3)
+    return fig
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.\-]+", "_", text).strip("_") or "x"
+
+
+def td_section(result: TDResult, title: str | None = None, figure_prefix: str = "td") -> Section:
+    """A report section: the designs, the design x class tables, one zone figure per design."""
+    c = result.cascade
+    cons = ("poles mapped exactly (z = exp(sT))" if result.exact_poles else "every pole free") + (
+        f", free poles in |z| <= {result.radius:.6g}" if result.radius is not None else "")
+    text = (f"Time-domain {result.criterion} design (report 1.1.2) at T = {result.T:g} s over 0..{result.t_final:g} s: "
+            f"cascade of eq. 1-2 with NZ = {c.n_zeros}, NP = {c.n_poles}, NCP = {c.n_complex_poles}; {cons}; "
+            f"{result.steady_state}. One prototype per input class"
+            + (" and one weighted model for all classes" if result.weighted is not None else "")
+            + "; each row of the tables is one design simulated on every class (DiscreteModel.simulate against the "
+              "exact response). The designer chooses among them; the smallest worst ratio to each class's best "
+              f"max error is the design for {result.choose().label}.")
+    coef_rows = []
+    for d in result.designs:
+        coef_rows.append((d.label, d.solver, d.objective, d.gain, " ".join(f"{v:.6g}" for v in d.num),
+                          " ".join(f"{v:.6g}" for v in d.den), float(d.spectral_radius)))
+    tables = (
+        result.cross_table("max_error"),
+        result.cross_table("mse"),
+        Table(("design", "solver", "objective", "gain A", "num (desc. z)", "den (desc. z)", "max |pole|"),
+              tuple(coef_rows), caption="coefficients of every design (descending powers of z, den[0] = 1)"),
+    )
+    figs = []
+    for d in result.designs:
+        for inp in d.inputs:
+            sig = next(s for s in result.classes if s.label == inp)
+            z = zone(d, result.system, sig, result.t_final)
+            tag = d.label if d.label == inp else f"{d.label}_on_{inp}"
+            name = _slug(f"{figure_prefix}_{result.criterion}_{tag}")
+            figs.append(FigureItem(name, plot_zone(z, f"{result.criterion} design for {d.label}: zone on {inp}"),
+                                   caption=f"{d.label} design on {inp}: the narrowest zone around the exact response "
+                                           f"that holds the simulated one (half-width {z.half_width:.4g})"))
+    data = result.as_dict()
+    records = tuple({"design": d.label, "criterion": result.criterion, "T": result.T, "input": inp, **errs}
+                    for d in result.designs for inp, errs in d.errors.items())
+    return Section(title=title or f"Time-domain design ({result.criterion})", text=text, tables=tables,
+                   figures=tuple(figs), data=data, records=records,
+                   key=f"{figure_prefix}-{result.criterion}")
+
+
+def ranking_section(rank: Ranking, title: str = "Methods ranked (MSE, MAE, max)", key: str = "td-ranking") -> Section:
+    """The ranking table of :func:`~sdpkit.design.td.ranking` as a report section."""
+    text = ("MSE, MAE and maximum error at the sampling instants of each model on each input, against the exact "
+            "response. td-<criterion> rows use, on each input, the prototype designed for that input; the weighted "
+            "row is one min-max model for all inputs together. " + "; ".join(f"{k}: {v}" for k, v in rank.notes.items()))
+    data = {"T": rank.T, "t_final": rank.t_final, "inputs": list(rank.inputs), "models": list(rank.models),
+            "rows": [list(r) for r in rank.rows]}
+    return Section(title=title, text=text, tables=(rank.table(),), data=data, key=key)
+
+
+# ---- project files ----------------------------------------------------------------------------
+def _get(table: Mapping[str, Any], key: str, kind, ctx, where: str, default=None):
+    if key not in table:
+        return default
+    v = table[key]
+    if kind is bool:
+        if not isinstance(v, bool):
+            raise ctx.error(where, f"{key} must be true or false, got {v!r}")
+        return v
+    if kind is float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ctx.error(where, f"{key} must be a number, got {v!r}")
+        return float(v)
+    if kind is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ctx.error(where, f"{key} must be a whole number, got {v!r}")
+        return v
+    return v
+
+
+def project_section(table: Mapping[str, Any], ctx, where: str = "design.td") -> list[Section]:
+    """Run the ``[design.td]`` table of a project file; returns its report sections.
+
+    Keys: ``T`` (required), ``zeros``, ``poles``, ``complex_poles``, ``exact_poles``,
+    ``pole_radius``, ``criterion`` (a name or a list of names; one section each),
+    ``inputs`` (names ``step``/``ramp``/``sine`` or input tables such as
+    ``{kind = "sine", frequency = 2}``; default ``["step"]``), ``t_final`` (default 10 s),
+    ``weights``/``combined`` (the weighted design), ``gain_rule``, ``normalize``,
+    ``max_iter``, ``rank`` (add the ranking table; default true), ``compare`` (registry
+    methods of the ranking; default ``["tustin", "sage"]``), ``fo`` (include the FO design
+    in the ranking; default true), ``title``.
+    """
+    if not isinstance(table, Mapping):
+        raise ctx.error(where, "must be a table")
+    unknown = sorted(set(table) - set(TD_KEYS))
+    if unknown:
+        raise ctx.error(where, f"unknown keys {unknown}; valid keys: {list(TD_KEYS)}")
+    if "T" not in table:
+        raise ctx.error(where, "needs the sampling period T (seconds)")
+    sys = ctx.system()
+    T = _get(table, "T", float, ctx, where)
+    crit = table.get("criterion", "minmax")
+    crits = [crit] if isinstance(crit, str) else list(crit) if isinstance(crit, (list, tuple)) else None
+    if not crits or not all(isinstance(c, str) for c in crits):
+        raise ctx.error(where, f"criterion must be one of {list(CRITERIA)} or a list of them, got {crit!r}")
+    raw_inputs = table.get("inputs", ["step"])
+    if isinstance(raw_inputs, (str, Mapping)):
+        raw_inputs = [raw_inputs]
+    if not isinstance(raw_inputs, (list, tuple)) or not raw_inputs:
+        raise ctx.error(where, "inputs must be a list of step, ramp, sine or input tables")
+    try:
+        from .td import input_class
+
+        inputs = [input_class(v, ctx.base_dir) for v in raw_inputs]
+    except (ValueError, TypeError) as exc:
+        raise ctx.error(where, f"inputs: {exc}") from None
+    t_final = _get(table, "t_final", float, ctx, where, 10.0)
+    kw = dict(zeros=_get(table, "zeros", int, ctx, where), poles=_get(table, "poles", int, ctx, where),
+              complex_poles=_get(table, "complex_poles", int, ctx, where),
+              exact_poles=_get(table, "exact_poles", bool, ctx, where, False),
+              pole_radius=_get(table, "pole_radius", float, ctx, where),
+              gain_rule=_get(table, "gain_rule", bool, ctx, where, True),
+              max_iter=_get(table, "max_iter", int, ctx, where, 200))
+    weights = table.get("weights")
+    combined = _get(table, "combined", bool, ctx, where)
+    normalize = _get(table, "normalize", bool, ctx, where, True)
+    title = table.get("title")
+    sections = []
+    advance = ctx.progress("time-domain design", len(crits) + (1 if table.get("rank", True) else 0))
+    try:
+        done = {}
+        for c in crits:
+            res = td(sys, T, inputs=inputs, criterion=c, t_final=t_final, weights=weights, combined=combined,
+                     normalize=normalize, **kw)
+            done[res.criterion] = res
+            sections.append(td_section(res, title=(f"{title} ({res.criterion})" if title else None)))
+            advance()
+        if _get(table, "rank", bool, ctx, where, True):
+            compare = table.get("compare", ["tustin", "sage"])
+            if isinstance(compare, str):
+                compare = [compare]
+            rk = ranking(sys, T, t_final, inputs=inputs, methods=list(compare),
+                         include_fo=_get(table, "fo", bool, ctx, where, True),
+                         criteria=[str(c) for c in crits], zeros=kw["zeros"], poles=kw["poles"],
+                         exact_poles=kw["exact_poles"], pole_radius=kw["pole_radius"], max_iter=kw["max_iter"],
+                         combined=bool(combined if combined is not None else weights is not None), results=done)
+            sections.append(ranking_section(rk))
+            advance()
+    except (ValueError, TypeError) as exc:
+        raise ctx.error(where, str(exc)) from None
+    return sections

@@ -1,0 +1,125 @@
+"""Correctly rounded add/sub/mul/div/sqrt for every t <= 53, against MPFR (gmpy2).
+
+Rounding a float64 result to t > 26 bits would be a double rounding, wrong whenever the
+float64 result lands on a t-bit tie (about 2**(t-53) of random cases): these tests are
+built to hit those cases, and the ties themselves."""
+
+import numpy as np
+import pytest
+from precision_helpers import mpfr_op, same
+
+from sdpkit.precision import Format, custom_format, get_format
+
+FORMATS = [
+    get_format("binary16"),
+    get_format("binary32"),
+    custom_format(30, emax=300),
+    get_format("sdp47"),
+    custom_format(52, emax=1023),
+    get_format("binary64"),
+    custom_format(53, emax=60, emin=-60),
+]
+N = 2500
+
+
+def _operands(rng, fmt, n, spread):
+    """Format values with exponents within +-spread (and some near the range's ends)."""
+    e = rng.integers(-spread, spread + 1, size=n)
+    m = rng.uniform(1, 2, size=n) * rng.choice([-1.0, 1.0], size=n)
+    x = fmt.round(np.ldexp(m, e))
+    k = n // 10  # some at the edges of the range: overflow, underflow, subnormals
+    edge = np.concatenate([
+        fmt.round(np.ldexp(rng.uniform(1, 2, k), rng.integers(fmt.emax - 2, fmt.emax + 1, k))),
+        fmt.round(np.ldexp(rng.uniform(1, 2, k), rng.integers(fmt.emin - fmt.t, fmt.emin + 3, k))),
+    ])
+    x[: 2 * k] = edge * rng.choice([-1.0, 1.0], size=2 * k)
+    return x
+
+
+def _ties(rng, fmt, n):
+    """Pairs (a, b) whose exact sum is a t-bit tie or a hair off it: a is a format value,
+    b a small format value placed at half an ulp of a, plus or minus a few ulps of b."""
+    a = fmt.round(rng.uniform(1, 2, n) * 2.0 ** rng.integers(-3, 4, n))
+    ulp_a = np.ldexp(1.0, np.floor(np.log2(np.abs(a))).astype(int) - fmt.t + 1)
+    tweak = rng.integers(-2, 3, n) * np.ldexp(1.0, -fmt.t - 1) * ulp_a
+    b = fmt.round(ulp_a / 2 + tweak) * rng.choice([-1.0, 1.0], n)
+    return a, b
+
+
+@pytest.mark.parametrize("fmt", FORMATS, ids=lambda f: f"t{f.t}_{f.emin}_{f.emax}")
+@pytest.mark.parametrize("rounding", ["nearest", "zero", "up", "down"])
+def test_ops_against_mpfr(fmt, rounding):
+    rng = np.random.default_rng(fmt.t * 7 + len(rounding))
+    spread = min(fmt.emax, 60)
+    a = _operands(rng, fmt, N, spread)
+    b = _operands(rng, fmt, N, spread)
+    # near-cancellation and near-equal operands for add/sub, ties
+    a2 = fmt.round(b * (1 + rng.integers(-8, 9, N) * np.ldexp(1.0, -fmt.t)))
+    ta, tb = _ties(rng, fmt, N)
+    cases = {
+        "add": (np.concatenate([a, a2, ta]), np.concatenate([b, -b, tb])),
+        "sub": (np.concatenate([a, a2]), np.concatenate([b, b])),
+        "mul": (a, b),
+        "div": (a, b),
+        "sqrt": (np.abs(a), None),
+    }
+    for op, (x, y) in cases.items():
+        if op == "sqrt":
+            got = fmt.sqrt(x, rounding)
+        else:
+            got = getattr(fmt, op)(x, y, rounding)
+        ref = mpfr_op(fmt, rounding, op, x, y)
+        ok = same(got, ref)
+        assert ok.all(), (
+            f"{op}: {(~ok).sum()} of {ok.size} differ; a={x[~ok][:3]}, "
+            f"b={None if y is None else y[~ok][:3]}, got={got[~ok][:3]}, mpfr={ref[~ok][:3]}"
+        )
+
+
+def test_double_rounding_is_avoided():
+    # a + b = 1 + 2**-47 + 2**-80 exactly: float64 rounds to 1 + 2**-47, the 47-bit tie,
+    # and rounding that to nearest-even would give 1; the correct result is 1 + 2**-46
+    f = get_format("sdp47")
+    a, b = 1.0 + 2.0**-47, 2.0**-80
+    assert float(np.float64(a) + b) == a  # the float64 sum lost the sticky bit
+    assert f.round(f.round(a) + b) != f.add(a, b)
+    assert f.add(a, b) == 1.0 + 2.0**-46 and f.add(a, -b) == 1.0
+    # the binade edge: 2 - tiny rounds below 2 in chopping
+    assert f.sub(2.0, 2.0**-100, "zero") == 2.0 - 2.0**-46
+    assert f.sub(2.0, 2.0**-100) == 2.0
+
+
+def test_ops_specials_and_signed_zero():
+    f = get_format("binary32")
+    assert np.signbit(f.add(1.0, -1.0, "down")) and not np.signbit(f.add(1.0, -1.0))
+    assert np.signbit(f.add(-0.0, -0.0)) and not np.signbit(f.add(0.0, -0.0))
+    assert np.signbit(f.add(0.0, -0.0, "down"))
+    assert np.signbit(f.mul(-0.0, 3.0)) and np.isnan(f.mul(0.0, np.inf))
+    assert f.div(1.0, 0.0) == np.inf and f.div(-1.0, 0.0) == -np.inf and np.isnan(f.div(0.0, 0.0))
+    assert np.signbit(f.sqrt(-0.0)) and np.isnan(f.sqrt(-1.0)) and f.sqrt(np.inf) == np.inf
+    assert f.add(np.inf, -np.inf) != f.add(np.inf, -np.inf)  # NaN
+    big = float(np.finfo(np.float32).max)
+    assert f.add(big, big) == np.inf and f.add(big, big, "zero") == big
+    assert f.mul(1e30, 1e30, "down") == big and f.mul(-1e30, 1e30, "up") == -big
+    d = get_format("binary64")
+    assert d.add(1.7e308, 1.7e308) == np.inf and d.add(1.7e308, 1.7e308, "zero") == np.finfo(float).max
+    assert d.mul(1e-300, 1e-300, "up") == 5e-324 and d.mul(1e-300, 1e-300) == 0.0
+    sat = Format("sat32", 24, 127, overflow="saturate")
+    assert sat.mul(1e30, 1e30) == big and sat.add(-big, -big) == -big
+    # broadcasting and shapes
+    assert f.add(np.ones((2, 3)), [1.0, 2.0, 3.0]).shape == (2, 3)
+    assert isinstance(f.mul(1.5, 2.0), float)
+    with pytest.raises(ValueError, match="broadcast"):
+        f.add(np.ones(3), np.ones(4))
+
+
+def test_stochastic_add_frequencies_and_seeds():
+    f = get_format("binary16")
+    n = 100_000
+    x = np.full(n, 1.0)
+    y = np.full(n, 0.3 * 2**-10)  # 1 + 0.3 ulp
+    r = f.add(x, y, "stochastic", rng=np.random.default_rng(2))
+    assert set(np.unique(r)) == {1.0, 1.0 + 2**-10}
+    p = (r > 1).mean()
+    assert abs(p - 0.3) < 5 * np.sqrt(0.21 / n)
+    assert np.array_equal(f.mul(x * 1.1, y, "stochastic", rng=5), f.mul(x * 1.1, y, "stochastic", rng=5))
