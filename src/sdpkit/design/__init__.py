@@ -8,7 +8,7 @@
 """
 
 from .cascade import Cascade, CascadeGrid, steady_state_target
-from .fo import FOResult, at_period, default_pole_radius, fo, frequency_error, frequency_grid
+from .fo import FOResult, ModelResponse, at_period, compare_responses, default_pole_radius, fo, frequency_error, frequency_grid
 from .optimizers import OPTIMIZERS, OptimizeResult, minimize
 from .td import LinearProblem, Ranking, TDDesign, TDResult, Zone, evaluate_model, linear_problem, ranking, td, td_model, zone  # noqa: F401
 
@@ -18,6 +18,8 @@ __all__ = [
     "frequency_grid",
     "frequency_error",
     "at_period",
+    "compare_responses",
+    "ModelResponse",
     "default_pole_radius",
     "Cascade",
     "CascadeGrid",

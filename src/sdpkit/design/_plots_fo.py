@@ -48,6 +48,9 @@ def plot_fo_bode(system: Any, models: Sequence[tuple[str, Any]], grid: Any = Non
     for a in (ax, ax2):
         a.axvline(wn, color="0.4", ls=":", lw=0.8)
         a.grid(True, which="both", alpha=0.3)
+    db = 20 * np.log10(np.abs(h[np.isfinite(h) & (h != 0)]))
+    if db.size:   # a zero at the Nyquist frequency (Tustin) would flatten the rest
+        ax.set_ylim(float(db.min()) - 30.0, float(db.max()) + 20.0)
     ax.set_ylabel("magnitude (dB)")
     ax.set_title(title or "frequency response (dotted: Nyquist)")
     ax.legend(fontsize=8)

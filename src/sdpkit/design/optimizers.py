@@ -66,7 +66,8 @@ def _bounds_arrays(bounds, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _BoxTransform:
-    """x = c + h sin(u) on two-sided bounds, x = l + u^2 / u - x... on one-sided ones."""
+    """Box's transformation: ``x = c + h sin(u)`` on two-sided bounds, ``x = l + u^2`` or
+    ``x = h - u^2`` on one-sided ones, ``x = u`` where unbounded."""
 
     def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
         self.lo, self.hi = lo, hi
@@ -219,7 +220,12 @@ def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, 
         ftol: float = 1e-13, update: str = "dfp", c2: float | None = None,
         restart: int | None = None) -> OptimizeResult:
     """Fletcher-Powell (DFP) quasi-Newton with a strong-Wolfe line search and Box's
-    transformation for bounds; ``update="bfgs"`` swaps in the BFGS update."""
+    transformation for bounds; ``update="bfgs"`` swaps in the BFGS update.
+
+    ``c2``: the curvature constant of the line search (default 0.1 for DFP, which needs a
+    nearly exact line search, 0.9 for BFGS); ``restart``: reset the matrix every that many
+    updates (default never).
+    """
     t0 = time.perf_counter()
     x0 = np.asarray(x0, float)
     n = x0.size

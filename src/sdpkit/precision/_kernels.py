@@ -19,8 +19,8 @@ where the double below ``x`` is only half an ulp away.
 
 The operations (add, sub, mul, div, sqrt) produce ``x`` and the tail's direction with
 error-free transformations (TwoSum; Dekker's FMA-free TwoProd; the exact residual of a
-quotient or square root), on operands scaled to [0.5, 2) so that no intermediate
-underflows or overflows; the scale goes into ``shift``. They are correctly rounded for
+quotient or square root); where an intermediate could underflow or overflow the operands
+are first scaled to [0.5, 2) and the scale goes into ``shift``. They are correctly rounded for
 every format with t <= 53 and every rounding mode except stochastic, whose probability
 is computed from that midpoint stand-in (off by at most 2**(t-54)) for inexact operations.
 
