@@ -4,13 +4,15 @@
   radius and angle), the steady-state gain rule, bounds, analytic gradients;
 - :mod:`.optimizers`: Fletcher-Powell (DFP) and scipy's quasi-Newton methods behind one
   interface;
-- :mod:`.fo`: frequency-domain optimization (the report's FO method, §1.1.1).
+- :mod:`.fo`: frequency-domain optimization (the report's FO method, §1.1.1);
+- :mod:`.td`: time-domain min-max, L1 and L2 designs over input classes (§1.1.2), of
+  which Sage's optimum discrete approximation is the special case.
 """
 
 from .cascade import Cascade, CascadeGrid, steady_state_target
 from .fo import FOResult, ModelResponse, at_period, compare_responses, default_pole_radius, fo, frequency_error, frequency_grid
 from .optimizers import OPTIMIZERS, OptimizeResult, minimize
-from .td import LinearProblem, Ranking, TDDesign, TDResult, Zone, evaluate_model, linear_problem, ranking, td, td_model, zone  # noqa: F401
+from .td import LinearProblem, Ranking, TDDesign, TDResult, Zone, evaluate_model, linear_problem, ranking, td, td_model, zone
 
 __all__ = [
     "fo",
@@ -27,4 +29,15 @@ __all__ = [
     "minimize",
     "OptimizeResult",
     "OPTIMIZERS",
+    "td",
+    "td_model",
+    "TDResult",
+    "TDDesign",
+    "evaluate_model",
+    "ranking",
+    "Ranking",
+    "zone",
+    "Zone",
+    "linear_problem",
+    "LinearProblem",
 ]
