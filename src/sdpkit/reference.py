@@ -25,6 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.linalg as sla
 
+from ._validate import check_period
 from .signals import Sampled, Signal
 from .systems import LTISystem, as_system
 
@@ -57,19 +58,9 @@ class Response:
         return float(np.max(self.y) - np.min(self.y)) if self.y.size else 0.0
 
 
-def _check_T(T: Any) -> float:
-    try:
-        T = float(T)
-    except (TypeError, ValueError):
-        raise TypeError(f"the sampling period T must be a number of seconds, got {T!r}") from None
-    if not math.isfinite(T) or T <= 0:
-        raise ValueError(f"the sampling period T must be a finite number of seconds > 0, got {T}")
-    return T
-
-
 def time_grid(T: float, t_final: float) -> np.ndarray:
     """Sampling instants ``0, T, 2T, ...`` up to ``t_final`` (included within 1e-9 T)."""
-    T = _check_T(T)
+    T = check_period(T)
     try:
         t_final = float(t_final)
     except (TypeError, ValueError):

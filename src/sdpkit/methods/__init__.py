@@ -21,6 +21,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
+from .._validate import check_period
 from ..model import DiscreteModel
 from ..systems import LTISystem, as_system
 
@@ -127,16 +128,6 @@ def methods(family: str | None = None) -> list[Method]:
             raise ValueError(f"unknown method family {family!r}; valid: {', '.join(fams)}")
         out = [m for m in out if m.family == family]
     return out
-
-
-def check_period(T: Any) -> float:
-    try:
-        T = float(T)
-    except (TypeError, ValueError):
-        raise TypeError(f"the sampling period T must be a number of seconds, got {T!r}") from None
-    if not math.isfinite(T) or T <= 0:
-        raise ValueError(f"the sampling period T must be a finite number of seconds > 0, got {T}")
-    return T
 
 
 def discretize(system: Any, T: float, method: str = "zoh", **options: Any) -> DiscreteModel:
