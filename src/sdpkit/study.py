@@ -243,6 +243,8 @@ def sweep(
                     model = discretize(sys, T, spec.method, **dict(spec.options))
             except ValueError as exc:
                 model, note = None, f"not defined: {exc}"
+            if model is not None and not model.stable:
+                note = f"unstable model: spectral radius {model.spectral_radius:.6g}"
             for s, ref in zip(sigs, refs):
                 if model is None:
                     vals = {i: float("inf") for i in idx}
@@ -251,8 +253,8 @@ def sweep(
                     r = model.simulate(s, t_final)
                     vals = error_indices(r.y, ref.y, ref.t, idx)
                     stable = model.stable and not r.diverged
-                    if r.diverged and not note:
-                        note = f"diverged at sample {r.diverged_at}"
+                    if r.diverged:
+                        note = (note + "; " if note else "") + f"diverged at sample {r.diverged_at}"
                 for i in idx:
                     records.append(SweepRecord(spec.label, T, s.label, i, vals[i], stable, note))
             advance()
