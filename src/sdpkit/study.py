@@ -246,6 +246,7 @@ def sweep(
             if model is not None and not model.stable:
                 note = f"unstable model: spectral radius {model.spectral_radius:.6g}"
             for s, ref in zip(sigs, refs):
+                rnote = note
                 if model is None:
                     vals = {i: float("inf") for i in idx}
                     stable = False
@@ -254,9 +255,9 @@ def sweep(
                     vals = error_indices(r.y, ref.y, ref.t, idx)
                     stable = model.stable and not r.diverged
                     if r.diverged:
-                        note = (note + "; " if note else "") + f"diverged at sample {r.diverged_at}"
+                        rnote = (note + "; " if note else "") + f"diverged at sample {r.diverged_at}"
                 for i in idx:
-                    records.append(SweepRecord(spec.label, T, s.label, i, vals[i], stable, note))
+                    records.append(SweepRecord(spec.label, T, s.label, i, vals[i], stable, rnote))
             advance()
 
     orders = []
