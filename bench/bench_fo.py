@@ -9,7 +9,12 @@ model (NZ = NP = 7, NCP = 4), poles inside r = e^{T Re(s)} of the slowest pole, 
 default grid (20 points, 0.035..0.7 of the Nyquist frequency), the steady-state gain.
 
 - ``sdpkit fo``: :func:`sdpkit.design.fo` as a user calls it (multi-start search, analytic
-  gradients, compiled error kernel, L-BFGS-B).
+  gradients, compiled error kernel; the default optimizer ``"lbfgsbjit"``, the compiled
+  projected L-BFGS, for the search and scipy's L-BFGS-B (then trf) for the polish).
+- headline: against ``scipy.optimize.minimize(method="L-BFGS-B", jac="2-point")`` on the
+  same compiled E from exactly the starts of that fo run (its random starts and hops,
+  recorded), the same bounds and tolerances: time ratio and both best costs.
+- ``fo, optimizer="lbfgsb"``: the previous default (scipy L-BFGS-B for every local run).
 - ``same starts, analytic``: L-BFGS-B with the analytic gradient from the same N
   starting points as the baseline (the informed one and N-1 random ones).
 - ``scipy, finite differences``: ``scipy.optimize.minimize(method="L-BFGS-B")`` with
@@ -128,8 +133,30 @@ class _FDGradient:
 
 
 def fo_fd(s):
+    # the scipy optimizer, so that the gradient goes through the (patched) Python call
     with _FDGradient():
-        return fo(s, T, 7, 7, 4)
+        return fo(s, T, 7, 7, 4, optimizer="lbfgsb")
+
+
+def fo_starts(s):
+    """The starting points of the local runs of ``fo(s, T, 7, 7, 4)`` (defaults: starts,
+    hops and the continued search, in order), recorded from one run; the polish left out."""
+    import importlib
+
+    fo_mod = importlib.import_module("sdpkit.design.fo")
+    orig = fo_mod.minimize
+    seen = []
+
+    def recording(fun, x0, *a, **k):
+        seen.append(np.array(x0, float))
+        return orig(fun, x0, *a, **k)
+
+    fo_mod.minimize = recording
+    try:
+        res = fo(s, T, 7, 7, 4)
+    finally:
+        fo_mod.minimize = orig
+    return seen[: len(res.start_costs)], res
 
 
 def timed(fn, repeat):
@@ -144,26 +171,48 @@ def timed(fn, repeat):
 def bench_autopilot(n_starts: int, repeat: int) -> None:
     s, c, obj = problem()
     fo(s, T, 7, 7, 4, starts=1, hops=0, max_starts=1)   # compile and warm up
+    fo(s, T, 7, 7, 4, starts=1, hops=0, max_starts=1, optimizer="lbfgsb")
     x0s = starts(s, c, obj, n_starts)
+    fo_x0s, res0 = fo_starts(s)
     t_fo, res = timed(lambda: fo(s, T, 7, 7, 4), repeat)
+    assert res.cost == res0.cost
+    obj.scale = 1.0 / obj.cost(fo_x0s[0])
+    t_fos, (E_fos, nf_fos, it_fos) = timed(lambda: multistart(obj, c, fo_x0s, False), repeat)
+    t_old, res_old = timed(lambda: fo(s, T, 7, 7, 4, optimizer="lbfgsb"), repeat)
+    obj.scale = 1.0 / obj.cost(x0s[0])
     t_an, (E_an, nf_an, it_an) = timed(lambda: multistart(obj, c, x0s, True), repeat)
     t_fd, (E_fd, nf_fd, it_fd) = timed(lambda: multistart(obj, c, x0s, False), repeat)
     t_np, (E_np, nf_np, it_np) = timed(lambda: multistart_fd_numpy(obj, c, x0s), repeat)
     t_fofd, res_fd = timed(lambda: fo_fd(s), repeat)
+    nrun = len(fo_x0s)
     print(f"autopilot, 7th-order FO model (NZ = NP = 7, NCP = 4, {c.n_params} parameters), T = {T} s, "
           f"r = {c.radius:.6f}, {obj.H.size}-point grid; best of {repeat} runs")
-    print(f"{'configuration':34s} {'time (s)':>9s} {'best E':>13s} {'evaluations':>12s} {'iterations':>11s}")
+    print(f"\nheadline: the default fo (optimizer={res.optimizer!r}) against scipy.optimize L-BFGS-B with "
+          f"2-point FD gradients\non the same compiled E from the same {nrun} starts (fo's starts and hops, "
+          "recorded), same bounds and tolerances")
+    print(f"{'configuration':40s} {'time (s)':>9s} {'best E':>16s} {'evaluations':>12s}")
+    print(f"{'sdpkit fo, default (lbfgsbjit)':40s} {t_fo:9.3f} {res.cost:16.10e} {res.evaluations:12d}"
+          f"  ({nrun} local runs + polish)")
+    print(f"{'scipy L-BFGS-B 2-point FD, same starts':40s} {t_fos:9.3f} {E_fos:16.10e} {nf_fos:12d}"
+          f"  ({nrun} local runs)")
+    print(f"  ratio: {t_fos / t_fo:.1f}x faster; E(fo) / E(scipy FD) = {res.cost / E_fos:.6f} "
+          f"({'equal or lower' if res.cost <= E_fos else 'HIGHER'})")
+    print(f"{'sdpkit fo, optimizer=lbfgsb (previous)':40s} {t_old:9.3f} {res_old.cost:16.10e} "
+          f"{res_old.evaluations:12d}  ({len(res_old.start_costs)} local runs + polish)")
+    print(f"  default vs lbfgsb: {t_old / t_fo:.1f}x faster; E(default) / E(lbfgsb) - 1 = "
+          f"{res.cost / res_old.cost - 1:.2e}")
+    print(f"\n{'configuration':34s} {'time (s)':>9s} {'best E':>13s} {'evaluations':>12s} {'iterations':>11s}")
     print(f"{'sdpkit fo (default search)':34s} {t_fo:9.3f} {res.cost:13.6e} {res.evaluations:12d} "
           f"{res.iterations:11d}  ({len(res.start_costs)} local runs)")
     print(f"{'same %d starts, analytic gradient' % n_starts:34s} {t_an:9.3f} {E_an:13.6e} {nf_an:12d} {it_an:11d}")
     print(f"{'same %d starts, scipy 2-point FD' % n_starts:34s} {t_fd:9.3f} {E_fd:13.6e} {nf_fd:12d} {it_fd:11d}")
     print(f"{'same %d starts, 2-point FD, NumPy E' % n_starts:34s} {t_np:9.3f} {E_np:13.6e} {nf_np:12d} {it_np:11d}")
-    print(f"{'fo search with 2-point FD grads':34s} {t_fofd:9.3f} {res_fd.cost:13.6e} {res_fd.evaluations:12d} "
+    print(f"{'fo search (lbfgsb), 2-point FD grads':34s} {t_fofd:9.3f} {res_fd.cost:13.6e} {res_fd.evaluations:12d} "
           f"{res_fd.iterations:11d}  ({len(res_fd.start_costs)} local runs)")
     print("ratios (time of the FD configuration / time of the analytic one; cost ratio analytic/FD):")
-    print(f"  same starts, compiled E:   {t_fd / t_an:6.1f}x   E ratio {E_an / E_fd:.4f}")
-    print(f"  same starts, NumPy E:      {t_np / t_an:6.1f}x   E ratio {E_an / E_np:.4f}")
-    print(f"  whole fo search:           {t_fofd / t_fo:6.1f}x   E ratio {res.cost / res_fd.cost:.4f}")
+    print(f"  same {n_starts} starts, scipy analytic vs FD: {t_fd / t_an:6.1f}x   E ratio {E_an / E_fd:.4f}")
+    print(f"  same {n_starts} starts, NumPy E FD:           {t_np / t_an:6.1f}x   E ratio {E_an / E_np:.4f}")
+    print(f"  default fo vs fo search with FD grads: {t_fofd / t_fo:6.1f}x   E ratio {res.cost / res_fd.cost:.4f}")
 
 
 def bench_optimizers(repeat: int) -> None:
@@ -175,12 +224,12 @@ def bench_optimizers(repeat: int) -> None:
              ("autopilot, order 7", ap, T, dict(zeros=7, poles=7, complex_poles=4))]
     print("\noptimizer comparison: fo(...) with the same search (seed 0), per optimizer; best time of "
           f"{repeat}")
-    print(f"{'case':28s} {'optimizer':9s} {'time (s)':>9s} {'E':>14s} {'evaluations':>12s} {'iterations':>11s} "
+    print(f"{'case':28s} {'optimizer':10s} {'time (s)':>9s} {'E':>14s} {'evaluations':>12s} {'iterations':>11s} "
           f"{'local runs':>10s} converged")
     for label, sys_, Td, kw in cases:
-        for opt in ("lbfgsb", "dfp", "bfgs", "slsqp", "trf"):
+        for opt in ("lbfgsbjit", "lbfgsb", "dfp", "bfgs", "slsqp", "trf"):
             t, r = timed(lambda: fo(sys_, Td, optimizer=opt, **kw), repeat)
-            print(f"{label:28s} {opt:9s} {t:9.3f} {r.cost:14.8e} {r.evaluations:12d} {r.iterations:11d} "
+            print(f"{label:28s} {opt:10s} {t:9.3f} {r.cost:14.8e} {r.evaluations:12d} {r.iterations:11d} "
                   f"{len(r.start_costs):10d} {r.converged}")
 
 

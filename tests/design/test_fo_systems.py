@@ -287,3 +287,38 @@ def test_project_section(tmp_path):
     bad.write_text(PROJECT.replace("[design.fo]", "[design.fx]"))
     with pytest.raises(ProjectError, match="fx"):
         project_sections(bad)
+
+
+def test_compiled_optimizer_is_the_default_and_no_worse(autopilot):
+    """The default ``"lbfgsbjit"`` (compiled projected L-BFGS search, scipy L-BFGS-B polish)
+    reaches the autopilot optimum of the ``"lbfgsb"`` design, or a lower one."""
+    new = fo(autopilot, AP_T, 7, 7, 4)
+    old = fo(autopilot, AP_T, 7, 7, 4, optimizer="lbfgsb")
+    assert new.optimizer == "lbfgsbjit" and old.optimizer == "lbfgsb"
+    assert new.converged and new.evaluations > 1000
+    assert new.cost <= old.cost * (1 + 1e-9)
+    assert fo(autopilot, AP_T, 7, 7, 4, optimizer="lbfgsb-jit", starts=2, hops=0, max_starts=2).optimizer == "lbfgsbjit"
+
+
+def test_compiled_optimizer_on_python_objectives():
+    """Without a compiled form the same projected L-BFGS runs in Python (bounds active at
+    the optimum), with the OptimizeResult of the other methods."""
+    from sdpkit.design.optimizers import OPTIMIZERS, minimize
+
+    assert "lbfgsbjit" in OPTIMIZERS
+
+    def rosen(x):
+        a, b = x[1] - x[0] ** 2, 1.0 - x[0]
+        return 100 * a * a + b * b, np.array([-400 * a * x[0] - 2 * b, 200 * a])
+
+    bounds = [(-2.0, 0.8), (None, None)]
+    r = minimize(rosen, [-1.2, 1.0], bounds, "lbfgsb-jit", gtol=1e-12, ftol=1e-15)
+    ref = minimize(rosen, [-1.2, 1.0], bounds, "lbfgsb", gtol=1e-12, ftol=1e-15)
+    assert r.method == "lbfgsbjit" and r.converged and r.seconds >= 0
+    assert r.fun == pytest.approx(0.04, abs=1e-9) and r.fun <= ref.fun + 1e-9
+    assert r.x == pytest.approx([0.8, 0.64], abs=1e-6)
+    assert len(r.history) == r.nit + 1 and r.history[-1] == r.fun and r.nfev >= r.nit
+    # the pole-only objective of search="projected" has no compiled form
+    lag = sd.tf([1.0], [1.0, 1.0])
+    p = fo(lag, math.pi / 10, 2, 2, pole_radius=0.9, grid="0.35:7:20", search="projected")
+    assert p.converged and p.cost == pytest.approx(4.63337606e-04, rel=1e-6)

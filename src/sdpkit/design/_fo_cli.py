@@ -31,7 +31,7 @@ def register_fo(design_app: typer.Typer) -> None:
         min_phase: bool = typer.Option(False, "--min-phase", help="keep the zeros inside the unit circle"),
         grid: Optional[str] = typer.Option(None, "--grid", help="rad/s: start:stop:count, log:start:stop:count or a list (default 20 points, 0.035..0.7 pi/T)"),
         weights: Optional[str] = typer.Option(None, "--weights", help="'relative' (1/|H|^2) or one weight per frequency"),
-        optimizer: str = typer.Option("lbfgsb", "--optimizer", help="lbfgsb (default), dfp (the report's Fletcher-Powell), bfgs or slsqp"),
+        optimizer: str = typer.Option("lbfgsbjit", "--optimizer", help="lbfgsbjit (default; compiled projected L-BFGS), lbfgsb (scipy), dfp (the report's Fletcher-Powell), bfgs, slsqp or trf"),
         starts: int = typer.Option(8, "--starts", help="starts of the multi-start search"),
         seed: int = typer.Option(0, "--seed", help="seed of the random starts"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),

@@ -71,7 +71,7 @@ def _optimizer(v: Any, T: float) -> str | None:
 def _build(sys: LTISystem, T: float, o: Mapping[str, Any]) -> DiscreteModel:
     res = fo(sys, T, o.get("zeros"), o.get("poles"), o.get("complex_poles"), grid=o.get("grid"),
              pole_radius=o.get("pole_radius"), exact_poles=bool(o.get("exact_poles", False)),
-             min_phase=bool(o.get("min_phase", False)), optimizer=o.get("optimizer", "lbfgsb"),
+             min_phase=bool(o.get("min_phase", False)), optimizer=o.get("optimizer", "lbfgsbjit"),
              starts=o.get("starts", 8), seed=o.get("seed", 0))
     return res.model
 
@@ -86,7 +86,7 @@ OPTIONS = (
     Option("min_phase", _flag, False, "keep the zeros inside the unit circle"),
     Option("grid", _grid, None, "rad/s: 'start:stop:count', 'log:start:stop:count' or a list "
            "(default 20 points, 0.035..0.7 pi/T)", _grid_check),
-    Option("optimizer", str, "lbfgsb", f"one of {', '.join(OPTIMIZERS)}", _optimizer),
+    Option("optimizer", str, "lbfgsbjit", f"one of {', '.join(OPTIMIZERS)}", _optimizer),
     Option("starts", _whole, 8, "starts of the multi-start search (>= 1)", _positive),
     Option("seed", _whole, 0, "seed of the random starts", _nonneg),
 )

@@ -11,7 +11,7 @@ Keys of ``[design.fo]`` (all optional except ``T``)::
     pole_radius = 0.9
     exact_poles = false
     min_phase = false
-    optimizer = "lbfgsb"            # lbfgsb, dfp, bfgs, slsqp
+    optimizer = "lbfgsbjit"         # lbfgsbjit (default), lbfgsb, dfp, bfgs, slsqp, trf
     starts = 8
     hops = 8
     seed = 0

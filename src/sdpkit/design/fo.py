@@ -9,9 +9,10 @@
 over the zero coefficients and the pole radii/angles, with the gain fixed by the
 steady-state condition, the poles either mapped exactly (``z = e^{s T}``, eq. 1-5) or
 kept inside the circle ``|z| <= r`` (eq. 1-6; default ``r = e^{T Re(s)}`` of the slowest
-pole), and optionally minimum-phase zeros. Gradients are analytic; the optimizer is
-scipy's L-BFGS-B by default or the report's Fletcher-Powell (DFP) with
-``optimizer="dfp"``. Several starts (one from the mapped poles, the others with random
+pole), and optionally minimum-phase zeros. Gradients are analytic; the optimizer of the
+search is by default ``"lbfgsbjit"``, a projected L-BFGS compiled with numba together
+with the error kernel (no Python per iteration), polished by scipy's L-BFGS-B; the
+report's Fletcher-Powell (DFP) with ``optimizer="dfp"``. Several starts (one from the mapped poles, the others with random
 poles, each with its numerator fitted by linear least squares) make the result
 independent of a lucky start.
 
@@ -56,6 +57,8 @@ CONVERGENCE = 1e-2
 GRADIENT_FLOOR = 1e-9
 #: points of the default grid (the report's 20 points, 0.035..0.7 of the Nyquist frequency)
 DEFAULT_GRID_COUNT = 20
+#: rounds of the trf / L-BFGS-B final polish while neither stops on its own test
+POLISH_ROUNDS = 4
 _INIT = ("informed", "random")
 _SEARCH = ("full", "projected")
 
@@ -360,6 +363,15 @@ class _Objective:
             Jr = np.zeros_like(Jr)
         return r, Jr
 
+    def jit_objective(self):
+        """``(fg, data)`` for the compiled optimizers (:mod:`._plbfgs`): ``fg(theta, g, data)``
+        is the numba kernel returning the scaled E and filling ``g``; None when not compiled."""
+        if not self.compiled:
+            return None
+        from ._plbfgs import fo_fg
+
+        return fo_fg, (*self._args, float(self.scale))
+
     def __call__(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
         """(scaled E, scaled gradient)."""
         self.nfev += 1
@@ -592,7 +604,7 @@ def fo(
     pole_radius: float | None = None,
     exact_poles: bool = False,
     min_phase: bool = False,
-    optimizer: str = "lbfgsb",
+    optimizer: str = "lbfgsbjit",
     polish: str | None = None,
     starts: int = DEFAULT_STARTS,
     hops: int = DEFAULT_HOPS,
@@ -626,12 +638,14 @@ def fo(
     exact_poles : map the system's poles exactly (``z = e^{sT}``, eq. 1-5); extra model
         poles (NP above the system's order) stay free inside ``r``.
     min_phase : keep every free zero in ``|z| <= 1``.
-    optimizer : ``"lbfgsb"`` (default), ``"dfp"`` (the report's Fletcher-Powell),
-        ``"bfgs"``, ``"slsqp"`` or ``"trf"`` (Gauss-Newton trust region on the residuals;
-        see :mod:`sdpkit.design.optimizers`), for every local run.
-    polish : the optimizer of the final polish (default: ``optimizer``; with the default
-        ``"lbfgsb"``, a ``"trf"`` polish follows where L-BFGS-B stops short of the
-        first-order test).
+    optimizer : ``"lbfgsbjit"`` (default; the compiled projected L-BFGS, also spelled
+        ``"lbfgsb-jit"``), ``"lbfgsb"`` (scipy's L-BFGS-B), ``"dfp"`` (the report's
+        Fletcher-Powell), ``"bfgs"``, ``"slsqp"`` or ``"trf"`` (Gauss-Newton trust region
+        on the residuals; see :mod:`sdpkit.design.optimizers`), for every local run.
+    polish : the optimizer of the final polish (default: ``optimizer``, except that the
+        default ``"lbfgsbjit"`` search is polished by ``"lbfgsb"``; with an ``"lbfgsb"``
+        polish, ``"trf"`` follows where L-BFGS-B stops short of the first-order test, in
+        turn with L-BFGS-B while trf runs out of evaluations, up to ``POLISH_ROUNDS``).
     starts : number of starts (>= 1): the informed one and random ones (poles uniform in
         their box, numerator fitted by least squares).
     hops : further starts from random perturbations of the best point so far (normal,
@@ -709,7 +723,12 @@ def _fo(system, T, zeros, poles, complex_poles, *, grid, weights, pole_radius, e
         raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}") from None
     if not (math.isfinite(hop_scale) and hop_scale > 0):
         raise ValueError(f"hop_scale must be a number > 0, got {hop_scale!r}")
-    polish_key = opt_key if polish is None else str(polish).strip().lower().replace("-", "")
+    if polish is None:
+        # the compiled search is polished by scipy's L-BFGS-B (then trf where it stalls):
+        # one run, where the search makes dozens
+        polish_key = "lbfgsb" if opt_key == "lbfgsbjit" else opt_key
+    else:
+        polish_key = str(polish).strip().lower().replace("-", "")
     if polish_key not in OPTIMIZERS:
         raise ValueError(f"polish must be None or one of {', '.join(OPTIMIZERS)}, got {polish!r}")
     if search not in _SEARCH:
@@ -841,13 +860,25 @@ def _fo(system, T, zeros, poles, complex_poles, *, grid, weights, pole_radius, e
         if polish is None and polish_key == "lbfgsb" and pg > CONVERGENCE * bE + GRADIENT_FLOOR * E_zero:
             # E is a sum of squares: where the quasi-Newton polish stalls (nearly exact or
             # nearly singular fits), a Gauss-Newton trust-region polish usually finishes it
-            pres = minimize(obj, bth, cascade.bounds, "trf", max_iter=50 * P, gtol=gtol, ftol=ftol,
-                            residuals=obj.residuals)
-            polished.append(pres)
-            pth = cascade.clip(pres.x)
-            pE = obj.cost(pth)
-            if pE <= bE:
-                bE, bth = pE, pth
+            # (in turn with L-BFGS-B while trf runs out of evaluations, a few rounds)
+            for _ in range(POLISH_ROUNDS):
+                pres = minimize(obj, bth, cascade.bounds, "trf", max_iter=50 * P, gtol=gtol, ftol=ftol,
+                                residuals=obj.residuals)
+                polished.append(pres)
+                pth = cascade.clip(pres.x)
+                pE = obj.cost(pth)
+                if pE <= bE:
+                    bE, bth = pE, pth
+                if pres.converged:
+                    break
+                pres = minimize(obj, bth, cascade.bounds, polish_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
+                polished.append(pres)
+                pth = cascade.clip(pres.x)
+                pE = obj.cost(pth)
+                if pE <= bE:
+                    bE, bth = pE, pth
+                if pres.converged:
+                    break
     x, E = cascade.canonical(bth), bE
     pg = _projected_gradient(obj, cascade, x) / obj.scale
     pres = polished[-1] if polished else None

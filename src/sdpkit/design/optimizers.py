@@ -14,6 +14,13 @@ box bounds, and returns an :class:`OptimizeResult` with the iteration history. M
   unconstrained and reaches a bound exactly; one-sided bounds use ``x = l + u^2``.
 - ``"bfgs"``: the same code with the BFGS update (for comparison).
 - ``"lbfgsb"``: scipy's L-BFGS-B with the bounds and the analytic gradient.
+- ``"lbfgsbjit"`` (also spelled ``"lbfgsb-jit"``): a projected L-BFGS for box bounds
+  (memory 20, as ``"lbfgsb"`` here, projected backtracking Armijo line search; :mod:`._plbfgs`) compiled with
+  numba. Where ``fun`` has a compiled form (``fun.jit_objective() -> (fg, data)``, with
+  ``fg(x, g, data) -> f`` an ``njit`` function, as the FO objective has) the whole loop
+  runs compiled, calling ``fg`` directly: no Python per iteration. Otherwise the same
+  algorithm runs in Python on ``fun``. The evaluations of a compiled run are added to
+  ``fun.nfev`` where ``fun`` has that counter.
 - ``"slsqp"``: scipy's SLSQP with the bounds and the analytic gradient.
 - ``"trf"``: for least-squares objectives ``f = sum r_i^2`` only (pass ``residuals``):
   scipy's trust-region reflective Gauss-Newton (``scipy.optimize.least_squares``) with
@@ -33,7 +40,7 @@ import numpy as np
 
 __all__ = ["OptimizeResult", "minimize", "OPTIMIZERS", "dfp", "wolfe_line_search"]
 
-OPTIMIZERS = ("lbfgsb", "dfp", "bfgs", "slsqp", "trf")
+OPTIMIZERS = ("lbfgsb", "lbfgsbjit", "dfp", "bfgs", "slsqp", "trf")
 
 FunGrad = Callable[[np.ndarray], tuple[float, np.ndarray]]
 
@@ -342,6 +349,38 @@ def _scipy(fun: FunGrad, x0, bounds, method: str, max_iter: int, gtol: float, ft
                           method, time.perf_counter() - t0)
 
 
+def _lbfgsb_jit(fun: FunGrad, x0, bounds, max_iter: int, gtol: float, ftol: float, m: int = 20) -> OptimizeResult:
+    from ._plbfgs import STATUS_MESSAGES, fo_fg, plbfgs
+
+    t0 = time.perf_counter()
+    x0 = np.asarray(x0, float)
+    lo, hi = _bounds_arrays(bounds, x0.size)
+    spec = fun.jit_objective() if callable(getattr(fun, "jit_objective", None)) else None
+    fo_data = None
+    if spec is not None:
+        fg, fo_data = spec
+        if fg is not fo_fg:
+            raise ValueError("jit_objective: only the FO kernel (_plbfgs.fo_fg) runs compiled")
+    compiled = fo_data is not None
+
+    def pyfg(x, g):
+        f, gr = fun(np.array(x))
+        f = float(f)
+        gr = np.asarray(gr, float)
+        if not (math.isfinite(f) and np.all(np.isfinite(gr))):
+            g[:] = 0.0
+            return math.inf
+        g[:] = gr
+        return f
+
+    x, f, nit, nfev, status, hist = plbfgs(pyfg, x0, lo, hi, fo_data=fo_data, m=m, max_iter=max_iter, gtol=gtol,
+                                           ftol=ftol)
+    if compiled and hasattr(fun, "nfev"):
+        fun.nfev += nfev
+    return OptimizeResult(x, f, nit, nfev, status in (1, 2), STATUS_MESSAGES[status], tuple(float(h) for h in hist),
+                          "lbfgsbjit", time.perf_counter() - t0)
+
+
 def _trf(residuals, x0, bounds, max_iter: int, gtol: float, ftol: float) -> OptimizeResult:
     import scipy.optimize as so
 
@@ -393,6 +432,8 @@ def minimize(fun: FunGrad, x0: Sequence[float], bounds=None, method: str = "lbfg
         if residuals is None:
             raise ValueError("the trf optimizer needs the residuals and their Jacobian (residuals=...)")
         return _trf(residuals, x0, bounds, int(max_iter), gtol, ftol)
+    if key == "lbfgsbjit":
+        return _lbfgsb_jit(fun, x0, bounds, int(max_iter), gtol, ftol)
     if key in ("dfp", "bfgs"):
         return dfp(fun, x0, bounds, max_iter=int(max_iter), gtol=gtol, ftol=ftol, update=key)
     return _scipy(fun, x0, bounds, key, int(max_iter), gtol, ftol)
