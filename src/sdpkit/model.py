@@ -300,7 +300,8 @@ class DiscreteModel:
                 raise ValueError(f"input samples must have shape (N,) or (N, {m}), got {np.shape(u)}")
             if not np.all(np.isfinite(U)):
                 raise ValueError("input samples contain non-finite values")
-            t = np.arange(U.shape[0]) * self.T
+            t = np.arange(U.shape[0], dtype=float)
+            t *= self.T
         x0v = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(n)
         if self.stages:
             cs = [c for c, _ in self.stages]

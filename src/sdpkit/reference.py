@@ -70,7 +70,9 @@ def time_grid(T: float, t_final: float) -> np.ndarray:
     n = int(math.floor(t_final / T + 1e-9)) + 1
     if n > 50_000_000:
         raise ValueError(f"t_final / T gives {n} samples; more than 5e7 is not supported")
-    return np.arange(n) * T
+    t = np.arange(n, dtype=float)
+    t *= T
+    return t
 
 
 def _signals_for(system: LTISystem, signal: Signal | Sequence[Signal]) -> list[Signal]:
