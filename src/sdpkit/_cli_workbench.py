@@ -160,8 +160,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                 t.add_column(f"T={T:.4g}", justify="right")
             t.add_column("order", justify="right")
             tab = res.table(inp.label, i)
+            ok = res.stable_table(inp.label)
             for k, m in enumerate(res.methods):
-                t.add_row(m.label, *[("unstable" if v == float("inf") else f"{v:.4g}") for v in tab[k]],
+                t.add_row(m.label, *[(f"{v:.4g}" if good else "[red]unstable[/red]") for v, good in zip(tab[k], ok[k])],
                           f"{res.order(m.label, inp.label, i):.2f}")
             Console().print(t)
 
