@@ -141,9 +141,11 @@ def workbench_sections(res, T_resp: float, T_list: float, ref_method: str = "exa
     for inp in res.input_labels:
         for idx in res.indices:
             tab = res.table(inp, idx)
-            rws = [(m.label, *[float(v) for v in tab[i]]) for i, m in enumerate(res.methods)]
+            ok = res.stable_table(inp)
+            rws = [(m.label, *[float(v) if good else "unstable" for v, good in zip(tab[i], ok[i])])
+                   for i, m in enumerate(res.methods)]
             tables.append(Table(("method", *[f"T={T:.4g}" for T in res.periods]), rws,
-                                caption=f"{idx.upper()} for input {inp} (exact reference: {ref_method}; 'unstable' = diverged)"))
+                                caption=f"{idx.upper()} for input {inp} (exact reference: {ref_method}; 'unstable': a pole outside the unit circle or a diverged run; values in results.csv)"))
     order_rows = [(o.method, o.input, o.index, o.order, o.n_points) for o in res.orders]
     tables.append(Table(("method", "input", "index", "fitted order", "points"), order_rows,
                         caption="fitted order of accuracy: slope of log(error) against log(T), halved for squared indices",
