@@ -143,7 +143,7 @@ def _png(fig: Any) -> bytes:
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
 h1{border-bottom:2px solid #446;padding-bottom:.2em}h2{margin-top:2em;color:#335}
-table{border-collapse:collapse;margin:1em 0;font-size:.85em;display:block;overflow-x:auto;max-width:100%}th,td{border:1px solid #bbc;padding:.2em .5em;text-align:right;white-space:nowrap}
+.tw{overflow-x:auto;max-width:100%;margin:1em 0}table{border-collapse:collapse;font-size:.85em}th,td{border:1px solid #bbc;padding:.2em .5em;text-align:right;white-space:nowrap}
 th{background:#eef}td:first-child,th:first-child{text-align:left}caption{caption-side:top;text-align:left;font-style:italic;padding:.3em 0}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;color:#555}
 .meta{color:#666;font-size:.85em}nav ul{columns:2}
@@ -169,13 +169,13 @@ def render_html(title: str, sections: Sequence[Section], pngs: Mapping[str, byte
         for para in [p.strip() for p in s.text.split("\n\n") if p.strip()]:
             out.append(f"<p>{html.escape(para)}</p>")
         for t in s.tables:
-            out.append("<table>")
+            out.append('<div class="tw"><table>')
             if t.caption:
                 out.append(f"<caption>{html.escape(t.caption)}</caption>")
             out.append("<tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in t.columns) + "</tr>")
             for r in t.rows:
                 out.append("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in r) + "</tr>")
-            out.append("</table>")
+            out.append("</table></div>")
         for f in s.figures:
             b64 = base64.b64encode(pngs[f.name]).decode("ascii")
             out.append(
