@@ -13,7 +13,7 @@ from typing import Optional
 
 import typer
 
-from .cli import emit_json, fail, parse_floats, user_errors
+from .cli import emit_json, parse_floats, user_errors
 
 NUM_HELP = "numerator coefficients, space- or comma-separated (descending powers of s unless --ascending)"
 DEN_HELP = "denominator coefficients, space- or comma-separated"

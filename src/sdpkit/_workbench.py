@@ -21,7 +21,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .methods import discretize, get_method
+from .methods import discretize
 from .reference import reference
 from .report import FigureItem, Section, Table
 from .signals import signal_from_spec

@@ -16,18 +16,16 @@ analytic signal evaluates the input where the method needs it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Mapping
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.signal as sig
 
 from . import kernels
 from .signals import Signal
-from .systems import LTISystem, pair_conjugates
+from .systems import LTISystem, pair_conjugates, siso_zpk_from_ss
 
 __all__ = ["DiscreteModel", "DiscreteResponse", "STABILITY_TOL"]
 
@@ -58,29 +56,6 @@ class DiscreteResponse:
     @property
     def diverged(self) -> bool:
         return self.diverged_at is not None
-
-
-def _siso_zpk(A, B, C, D):
-    n = A.shape[0]
-    if n == 0:
-        return np.zeros(0, complex), np.zeros(0, complex), float(D[0, 0])
-    poles = np.linalg.eigvals(A)
-    M = np.block([[A, B], [C, D]])
-    N = np.zeros_like(M)
-    N[:n, :n] = np.eye(n)
-    (alpha, beta), = [sla.eigvals(M, N, homogeneous_eigvals=True)]
-    scale = max(1.0, float(np.max(np.abs(M))))
-    finite = np.abs(beta) > 1e-9 * np.abs(alpha) / scale
-    finite &= np.abs(beta) > 0
-    zeros = alpha[finite] / beta[finite]
-    zeros = zeros[np.abs(zeros) < 1e8]
-    r = np.concatenate([poles, zeros])
-    rmax = float(np.max(np.abs(r), initial=1.0))
-    z0 = complex(1.7 * rmax + 0.9, 1.3 * rmax + 0.7)
-    h = (C @ np.linalg.solve(z0 * np.eye(n) - A, B) + D)[0, 0]
-    base = np.prod(z0 - zeros) / np.prod(z0 - poles)
-    k = h / base
-    return zeros, poles, float(k.real)
 
 
 def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
@@ -147,7 +122,7 @@ class DiscreteModel:
             object.__setattr__(self, k, a)
         if self.is_siso and self.poles is None:
             try:
-                z, p, k = _siso_zpk(self.A, self.B, self.C, self.D)
+                z, p, k = siso_zpk_from_ss(self.A, self.B, self.C, self.D)
                 z = pair_conjugates(z, "zeros", tol=1e-7)
                 p = pair_conjugates(p, "poles", tol=1e-7)
             except (ValueError, np.linalg.LinAlgError):

@@ -403,25 +403,29 @@ def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float, *, name
     return sys
 
 
-def _siso_zpk_from_ss(A, B, C, D):
-    """Zeros (Rosenbrock pencil), poles (eigenvalues) and gain of a SISO state space."""
+def siso_zpk_from_ss(A, B, C, D):
+    """Zeros, poles and gain of a SISO state space, in whichever variable (s or z).
+
+    Poles are the eigenvalues of A; zeros the finite generalized eigenvalues of the
+    Rosenbrock pencil ``([[A, B], [C, D]], [[I, 0], [0, 0]])`` (no polynomials); the gain
+    compares the response with the zero-pole product at a point away from every root.
+    """
     n = A.shape[0]
-    poles = np.linalg.eigvals(A) if n else np.zeros(0, complex)
-    if n:
-        M = np.block([[A, B], [C, D]])
-        N = np.zeros_like(M)
-        N[:n, :n] = np.eye(n)
-        ev = sla.eigvals(M, N)
-        zeros = ev[np.isfinite(ev)]
-        zeros = zeros[np.abs(zeros) < 1e10]
-    else:
-        zeros = np.zeros(0, complex)
-    # gain from a point away from roots
-    roots = np.concatenate([poles, zeros])
-    rmax = float(np.max(np.abs(roots), initial=1.0))
-    s0 = 1j * (2.0 * rmax + 1.0) + 0.5 * rmax
-    h = (C @ np.linalg.solve(s0 * np.eye(n) - A, B) + D)[0, 0] if n else D[0, 0]
-    k = h / _zpk_eval(zeros, poles, 1.0, np.array([s0]))[0]
+    if n == 0:
+        return np.zeros(0, complex), np.zeros(0, complex), float(D[0, 0])
+    poles = np.linalg.eigvals(A)
+    M = np.block([[A, B], [C, D]])
+    N = np.zeros_like(M)
+    N[:n, :n] = np.eye(n)
+    alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
+    scale = max(1.0, float(np.max(np.abs(M))))
+    finite = (np.abs(beta) > 1e-9 * np.abs(alpha) / scale) & (np.abs(beta) > 0)
+    zeros = alpha[finite] / beta[finite]
+    zeros = zeros[np.abs(zeros) < 1e8]
+    rmax = float(np.max(np.abs(np.concatenate([poles, zeros])), initial=1.0))
+    x0 = complex(1.7 * rmax + 0.9, 1.3 * rmax + 0.7)
+    h = (C @ np.linalg.solve(x0 * np.eye(n) - A, B) + D)[0, 0]
+    k = h / _zpk_eval(zeros, poles, 1.0, np.array([x0]))[0]
     return zeros, poles, float(k.real)
 
 
@@ -436,7 +440,7 @@ def ss(A: Any, B: Any, C: Any, D: Any = None, *, name: str | None = None) -> LTI
     m, p = B.shape[1], C.shape[0]
     D = np.zeros((p, m)) if D is None else _as_matrix(D, "D", (p, m))
     if p == 1 and m == 1:
-        z, pl, k = _siso_zpk_from_ss(A, B, C, D)
+        z, pl, k = siso_zpk_from_ss(A, B, C, D)
         if k == 0 or not np.isfinite(k):
             z, pl, k = np.zeros(0, complex), np.linalg.eigvals(A), 0.0
         else:

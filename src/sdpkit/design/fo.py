@@ -35,7 +35,7 @@ from ..methods import check_period
 from ..model import DiscreteModel
 from ..systems import LTISystem, as_system, pair_conjugates
 from ._fo_kernels import fo_cost_grad
-from .cascade import Cascade, steady_state_target
+from .cascade import Cascade, _count, steady_state_target
 from .optimizers import OPTIMIZERS, minimize
 
 __all__ = ["fo", "FOResult", "frequency_grid", "frequency_error", "at_period", "compare_responses", "ModelResponse",
@@ -95,7 +95,6 @@ def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:
     ``0.7 pi/T``; needs ``T``). With ``T`` given, a frequency above the Nyquist
     frequency ``pi/T`` is rejected.
     """
-    what = "grid"
     if spec is None:
         if T is None:
             raise ValueError("grid: the default grid needs the sampling period T")
@@ -579,17 +578,8 @@ def _projected_gradient(obj: _Objective, cascade: Cascade, theta: np.ndarray) ->
 
 
 def _count_arg(v: Any, what: str) -> int | None:
-    if v is None:
-        return None
-    if isinstance(v, bool):
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}") from None
-    if not math.isfinite(f) or f != int(f) or f < 0:
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
-    return int(f)
+    """``None`` (use the default) or a whole number >= 0 (the cascade's own check)."""
+    return None if v is None else _count(v, what)
 
 
 def fo(

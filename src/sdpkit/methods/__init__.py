@@ -16,9 +16,8 @@ Adams-Moulton/Schneider, delayed Tustin, Milne, a user operator), ``zforms``
 
 from __future__ import annotations
 
-import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from .._validate import check_period
