@@ -6,13 +6,12 @@ Also the option helpers shared by every command that takes a system or an input
 
 from __future__ import annotations
 
-import sys
 from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 
-from .cli import emit_json, parse_floats, user_errors
+from .cli import ASCENDING_Z, DESCENDING_Z, emit_json, parse_floats, user_errors
 
 NUM_HELP = "numerator coefficients, space- or comma-separated (descending powers of s unless --ascending)"
 DEN_HELP = "denominator coefficients, space- or comma-separated"
@@ -58,35 +57,23 @@ def sdpkit_notes():
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
-@contextmanager
-def rich_progress(enabled: bool = True):
-    """A ``progress(description, total) -> advance`` factory drawing a rich bar on stderr."""
-    if not enabled or not sys.stderr.isatty():
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=Console(stderr=True), transient=True) as prog:
-        def factory(description: str, total: int):
-            task = prog.add_task(description, total=total)
-            return lambda: prog.advance(task)
-
-        yield factory
+def quiet_option():
+    """The ``--quiet/-q`` option of every command that shows progress."""
+    return typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)")
 
 
-def run_table_command(project: Path, table: str, build, sections, *, json_out: bool, out: Path | None):
+def show_progress(json_out: bool, quiet: bool) -> bool:
+    """``progress=`` for a command: shown (rich on a terminal, a line per stage when piped
+    or in CI) unless ``--json`` or ``--quiet``."""
+    return not (json_out or quiet)
+
+
+def run_table_command(project: Path, table: str, build, sections, *, json_out: bool, out: Path | None,
+                      quiet: bool = False):
     """The body of a ``sdp CMD PROJECT.toml [--json] [--out DIR]`` command for one project table.
 
     Loads ``project``, refuses it without a ``[table]``, builds the study with
-    ``build(doc[table], ctx)`` under the progress display (off with ``--json``), writes the
+    ``build(doc[table], ctx)`` under the progress display (off with ``--json``/``quiet``), writes the
     report of ``sections(study)`` into ``out`` when given, and with ``json_out`` prints
     ``study.to_dict()`` (plus ``files``). Returns ``(study, files)``; ``study`` is None when
     the JSON was printed (the command has nothing left to do).
@@ -94,21 +81,20 @@ def run_table_command(project: Path, table: str, build, sections, *, json_out: b
     import matplotlib
 
     matplotlib.use("Agg")
+    from ._progress import progress_scope
     from .project import ProjectContext, ProjectError, load_project
     from .report import write_report
 
     doc = load_project(project)
     if table not in doc:
         raise ProjectError(f"{project}: no [{table}] table to run")
-    with rich_progress(not json_out) as prog:
-        ctx = ProjectContext(path=Path(project), project=doc)
-        if prog is not None:
-            ctx.progress = prog
-        study = build(doc[table], ctx)
     files = None
-    if out is not None:
-        files = write_report(out, str(doc.get("title", Path(project).stem)), sections(study),
-                             extra={"project": str(project)})
+    with progress_scope(show_progress(json_out, quiet)) as prog:
+        study = build(doc[table], ProjectContext(path=Path(project), project=doc, progress=prog))
+        if out is not None:
+            with prog.stage("writing report"):
+                files = write_report(out, str(doc.get("title", Path(project).stem)), sections(study),
+                                     extra={"project": str(project)})
     if json_out:
         d = study.to_dict()
         if files is not None:
@@ -167,7 +153,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         out = {"method": m.method, "T": m.T, "num": m.num, "den": m.den, "stable": m.stable,
                "poles": m.poles, "zeros": m.zeros, "gain": m.gain, "listing": m.listing()}
         if json_out:
-            emit_json({**{k: out[k] for k in ("method", "T", "num", "den", "stable", "listing")}, "notes": notes})
+            emit_json({**{k: out[k] for k in ("method", "T", "num", "den", "stable", "listing")},
+                       "coefficient_order": {"num": DESCENDING_Z, "den": DESCENDING_Z,
+                                             "listing": ASCENDING_Z}, "notes": notes})
             return
         for w in notes:
             typer.echo(f"warning: {w}", err=True)
@@ -220,14 +208,16 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         budget: str | None = typer.Option(None, "--budget", help="error budget, e.g. mse=1e-4 or max=1e-3,mse=1e-5: "
                                              "adds the largest T meeting it per method"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        quiet: bool = quiet_option(),
     ):
         """Error index of several methods across sampling periods against the exact reference."""
         from .study import sweep
 
         idx = [i for i in index.replace(" ", ",").split(",") if i]
-        with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
+        with sdpkit_notes() as notes:
             s, inp, names, Ts = _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase)
-            res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method, progress=prog)
+            res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method,
+                        progress=show_progress(json_out, quiet))
             rec = res.recommend(budget) if budget is not None else None
         if json_out:
             out = {"records": res.to_records(),
@@ -275,15 +265,16 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         phase: float = typer.Option(0.0, "--phase", help="sine phase in rad"),
         t_final: float = typer.Option(10.0, "--t-final", help="horizon in seconds"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        quiet: bool = quiet_option(),
     ):
         """Which method, which frame time: the largest T meeting an error budget, per method."""
         from .budget import parse_budget
         from .study import sweep
 
         bud = parse_budget(budget)
-        with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
+        with sdpkit_notes() as notes:
             s, inp, names, Ts = _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase)
-            res = sweep(s, names, Ts, [inp], indices=list(bud), t_final=t_final, progress=prog)
+            res = sweep(s, names, Ts, [inp], indices=list(bud), t_final=t_final, progress=show_progress(json_out, quiet))
             rec = res.recommend(bud)
         if json_out:
             emit_json({**rec.as_dict(), "notes": notes})
@@ -300,6 +291,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         budget: str | None = typer.Option(None, "--budget", help="error budget for the [study], e.g. mse=1e-4 "
                                              "(replaces the file's budget)"),
         json_out: bool = typer.Option(False, "--json", help="print the list of files written (and the notes) as JSON"),
+        quiet: bool = quiet_option(),
     ):
         """Run a whole study from a TOML project file and write its report."""
         import json
@@ -314,8 +306,8 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             from .budget import parse_budget
 
             overrides = {"study": {"budget": parse_budget(budget)}}
-        with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
-            files = run_project(project, out, progress=prog, overrides=overrides)
+        with sdpkit_notes() as notes:
+            files = run_project(project, out, progress=show_progress(json_out, quiet), overrides=overrides)
         try:
             secs = json.loads(Path(files["results.json"]).read_text())["sections"]
         except (KeyError, OSError, ValueError):

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from . import integration as integ
+from ._repr import notebook_repr
 from .integration._linear import rk_linear_maps
 from .signals import Signal
 
@@ -35,6 +36,7 @@ __all__ = ["SimState", "Stepper", "simulate_model"]
 
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class SimState:
     """Where a simulation stands before sample ``k`` (time ``k T``): enough to continue it.

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ._blas import blas_single_threaded
+from ._repr import notebook_repr
 from .diagnostics import HORIZON_PERIODS
 from .metrics import INDICES
 
@@ -67,6 +68,7 @@ def parse_budget(budget: Any) -> dict[str, float]:
     return out
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class BudgetEntry:
     """The answer for one method, input and channel.
@@ -89,6 +91,7 @@ class BudgetEntry:
     T_above: float | None = None
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Recommendation:
     """Per-method largest T meeting ``budget`` and the best method (largest T)."""

@@ -25,6 +25,22 @@ _app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"sdp (sdpkit) {__version__}")
+        raise typer.Exit()
+
+
+@_app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the sdpkit version and exit")) -> None:
+    """sdpkit: discrete simulation models of continuous systems, studied and designed."""
+
+
 design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True)
 _app.add_typer(design_app, name="design")
 
@@ -58,6 +74,11 @@ def emit_json(obj: Any) -> None:
     from .report import to_jsonable
 
     typer.echo(json.dumps(to_jsonable(obj), indent=2))
+
+
+#: what ``--json`` says of the coefficient arrays it prints ("coefficient_order")
+DESCENDING_Z = "descending powers of z (den[0] = 1)"
+ASCENDING_Z = "ascending powers of z (the report's listing)"
 
 
 def fail(message: str) -> None:
@@ -159,8 +180,13 @@ def main(argv: list[str] | None = None) -> int:
     app = _register_plugins(command)
     import warnings
 
-    # a warning reaches the user as one line "warning: ...", without source paths
+    # a warning reaches the user as one line "warning: ...", without source paths; so does a
+    # third-party library's logged warning (no raw "WARNING:name:..." records)
     warnings.formatwarning = _format_warning
+    import logging
+
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.WARNING, format="warning: %(message)s")
     try:
         code = app(args=args, prog_name="sdp", standalone_mode=False)
     except SystemExit as exc:  # typer/click exit

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from ._repr import notebook_repr
 from .model import DiscreteModel
 from .signals import Signal
 from .systems import LTISystem, as_system, ss
@@ -50,6 +51,7 @@ __all__ = [
 CHANNELS = {"reference": "r->y", "disturbance": "d->y"}
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Controller:
     """A controller: a continuous system (discretized with the plant, or by ``discrete`` as
@@ -112,6 +114,7 @@ class Controller:
         return discretize(self.system, T, method or "zoh", **dict(options or {}))
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ClosedLoop:
     """A plant under unity negative feedback through ``controller``; ``inputs`` are the

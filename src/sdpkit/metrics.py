@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._repr import notebook_repr
+
 __all__ = [
     "INDEX_DOCS",
     "INDICES",
@@ -215,6 +217,7 @@ def relative_to_envelope(y, y_ref, t, sigma: float):
     return y / E, y_ref / E
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class StepInfo:
     """Rise time (10 % to 90 % of the final value), overshoot (% of the final value), peak time

@@ -31,6 +31,7 @@ from ._derived import (
     sos_eval,
     zpk_sections,
 )
+from ._repr import notebook_repr
 from ._zeros import ss_eval, zpk_eval
 from .systems import LTISystem
 
@@ -50,6 +51,7 @@ SOS_TOL = 1e-9
 STABILITY_TOL = 1e-9
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class DiscreteResponse:
     """A simulated response: sample times, outputs, states and whether it diverged.
@@ -83,6 +85,7 @@ def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
     return zpk_sections(zeros, poles, gain)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class DiscreteModel:
     """A discrete-time simulation model of a continuous system at sampling period ``T``.

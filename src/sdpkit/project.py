@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from ._progress import with_progress
 from ._validate import as_bool
 from .errors import ConfigError
 from .report import Section, write_report
@@ -54,7 +55,7 @@ class ProjectContext:
     ``path`` is the project file (relative paths inside it resolve against its folder),
     ``project`` the whole parsed document, ``progress`` a callable
     ``progress(description, total) -> advance`` returning a function to call once per
-    unit of work (a no-op by default; the CLI passes a rich progress bar).
+    unit of work (a no-op by default; :func:`run_project` passes its :class:`sdpkit.Progress`).
     """
 
     path: Path
@@ -175,21 +176,21 @@ def _handler(key: str):
     return getattr(importlib.import_module(mod), func)
 
 
-def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Mapping[str, Any]] | None = None
+@with_progress
+def project_sections(path: str | Path, progress: Any = None, overrides: Mapping[str, Mapping[str, Any]] | None = None
                      ) -> tuple[str, list[Section]]:
     """Run every study of a project file and return (title, sections); writes nothing.
 
     ``overrides`` sets keys of tables, e.g. ``{"study": {"budget": {"mse": 1e-4}}}`` (the
-    command line's ``--budget``); a table named there must be in the file."""
+    command line's ``--budget``); a table named there must be in the file. ``progress``:
+    see :mod:`sdpkit._progress`."""
     path = Path(path)
     doc = load_project(path)
     for key, vals in (overrides or {}).items():
         if key not in doc:
             raise ProjectError(f"{path}: has no [{key}] table to apply {sorted(vals)} to")
         doc[key] = {**doc[key], **dict(vals)}
-    ctx = ProjectContext(path=path, project=doc)
-    if progress is not None:
-        ctx.progress = progress
+    ctx = ProjectContext(path=path, project=doc, progress=progress)
     title = str(doc.get("title", path.stem))
     sections: list[Section] = []
     if doc.get("description"):
@@ -200,15 +201,18 @@ def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Ma
     return title, sections
 
 
-def run_project(path: str | Path, out_dir: str | Path, progress=None,
+@with_progress
+def run_project(path: str | Path, out_dir: str | Path, progress: Any = None,
                 overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Path]:
     """Run a project file and write its report into ``out_dir``; returns the files written.
 
     All computation happens before the first file is written: a failing study leaves an
     existing report untouched (and a bad ``out_dir`` is refused before any work).
+    ``progress``: see :mod:`sdpkit._progress` (each study a stage, then "writing report").
     """
     from ._io import check_out_path
 
     check_out_path(out_dir, folder=True)
     title, sections = project_sections(path, progress=progress, overrides=overrides)
-    return write_report(out_dir, title, sections, extra={"project": str(Path(path))})
+    with progress.stage("writing report"):
+        return write_report(out_dir, title, sections, extra={"project": str(Path(path))})

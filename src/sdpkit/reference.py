@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from ._repr import notebook_repr
 from ._validate import check_period
 from .signals import Sampled, Signal
 from .systems import LTISystem, as_system, zpk_to_ss
@@ -37,6 +38,7 @@ ANCHOR = 1024
 REFERENCE_METHODS = ("exact", "rk4")
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Response:
     """A sampled response: times, outputs (n,) for one output or (n, p), and input."""

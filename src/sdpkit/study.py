@@ -39,6 +39,8 @@ import numpy as np
 from . import diagnostics as dg
 from ._blas import blas_single_threaded
 from ._channels import TOTAL, _evaluate, _Plan
+from ._progress import with_progress
+from ._repr import notebook_repr
 from .errors import LimitError
 from .methods import check_period, get_method
 from .metrics import INDICES
@@ -112,6 +114,7 @@ def check_method_options(specs: Iterable[MethodSpec], periods: Iterable[float]) 
                 raise ValueError(f"method {spec.label!r} at T = {T:g} s: {exc}") from None
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class SweepRecord:
     """One measurement: a method's error index at one period for one input (and channel).
@@ -170,6 +173,7 @@ class OrderFit:
         return f"{self.order:.2f}" if math.isfinite(self.order) else "n/a"
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class SweepResult:
     """The tidy result of a sweep, with fitted orders, table views and diagnostics."""
@@ -368,6 +372,7 @@ def _frame_note(plan: _Plan, spec: MethodSpec, T: float) -> str:
             f"{fd['phase_delay_s']:.4g} s at {fd['phase_at']:g} rad/s")
 
 
+@with_progress
 @blas_single_threaded
 def sweep(
     system: Any,
@@ -378,7 +383,7 @@ def sweep(
     indices: Sequence[str] = ("mse",),
     t_final: float = 10.0,
     reference_method: str = "exact",
-    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    progress: Any = None,
     frame_delay: int = 0,
     phase_at: float | None = None,
 ) -> SweepResult:
@@ -388,8 +393,9 @@ def sweep(
     ``methods``: names (``"tustin"``), :class:`MethodSpec` or dicts with options.
     ``periods``: sampling periods in seconds. ``inputs``: signals or their specs.
     ``indices``: names from :data:`sdpkit.metrics.INDICES`. ``t_final``: horizon in s
-    (every period must fit at least twice). ``progress(description, total)`` may
-    return a callable invoked once per (method, period). ``frame_delay``: every model's
+    (every period must fit at least twice). ``progress``: True, False, None (shown on a
+    terminal or in a notebook), a :class:`sdpkit.Progress` or a callable (see
+    :mod:`sdpkit._progress`); one unit per (method, period). ``frame_delay``: every model's
     output used that many frames late (a real-time simulator's computation delay, measured
     with the rest); ``phase_at``: a frequency of interest in rad/s whose phase error (and its
     time delay) each record's note reports (see :func:`sdpkit.delays.add_frame_delay`).

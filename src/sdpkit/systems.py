@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
+from ._repr import notebook_repr
 from .diagnostics import StabilityWarning as _StabilityWarning
 
 __all__ = ["LTISystem", "as_system", "ss", "tf", "zpk"]
@@ -215,6 +216,7 @@ def _tf2ss_small(num: np.ndarray, den: np.ndarray):
     return A, B, C, np.array([[d]])
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class LTISystem:
     """A continuous linear time-invariant system.

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..precision._discrete import fixed_word
 from ..precision._fixed import FixedFormat
 
@@ -34,6 +35,7 @@ def check_name(name: str) -> str:
     return name
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Arith:
     """The arithmetic of the generated code: ``kind`` is ``double``, ``float`` or ``fixed``."""
@@ -100,6 +102,7 @@ def sdpkit_version() -> str:
     return __version__
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class CCode:
     """Generated C99: ``header`` (``NAME.h``) and ``source`` (``NAME.c``).

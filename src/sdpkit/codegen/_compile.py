@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ._ccode import CCode
 
 __all__ = ["CFLAGS", "CompiledModel", "CompilerNotFound", "build_cache_dir", "compile_shared", "find_compiler", "load"]
@@ -149,6 +150,7 @@ def compile_shared(code: CCode, *, build_dir: str | Path | None = None) -> Path:
 _NP = {"double": np.float64, "float": np.float32, "fixed": np.int32}
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class CompiledModel:
     """A compiled export loaded with ctypes: :meth:`run` steps it over input samples."""

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ..cli import emit_json, user_errors
+from ..cli import DESCENDING_Z, emit_json, user_errors
 
 __all__ = ["register_fo"]
 
@@ -35,6 +35,7 @@ def register_fo(design_app: typer.Typer) -> None:
         starts: int = typer.Option(8, "--starts", help="starts of the multi-start search"),
         seed: int = typer.Option(0, "--seed", help="seed of the random starts"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
         """Frequency-domain optimal discrete model (report 1.1.1): least-squares fit of H(jw) by the cascade of eq. 1-2."""
         from ..cli import parse_floats
@@ -47,11 +48,16 @@ def register_fo(design_app: typer.Typer) -> None:
         if weights is not None:
             w = weights.strip() if weights.strip().lower() == "relative" else parse_floats(weights, "--weights")
         res = fo(s, T, zeros, poles, complex_poles, grid=grid, weights=w, pole_radius=pole_radius,
-                 exact_poles=exact_poles, min_phase=min_phase, optimizer=optimizer, starts=starts, seed=seed)
+                 exact_poles=exact_poles, min_phase=min_phase, optimizer=optimizer, starts=starts, seed=seed,
+                 progress=not (json_out or quiet))
         if json_out:
             d = res.as_dict()
-            emit_json({k: d[k] for k in ("num", "den", "gain", "cost", "poles", "zeros", "a", "b", "T", "radius",
-                                         "steady_state", "optimizer", "iterations", "converged")})
+            emit_json({**{k: d[k] for k in ("num", "den", "gain", "cost", "poles", "zeros", "a", "b", "T", "radius",
+                                            "steady_state", "optimizer", "iterations", "converged")},
+                       "coefficient_order": {"num": DESCENDING_Z, "den": DESCENDING_Z,
+                                         "a": "the report's eq. 1-2 numerator coefficients a_1..a_NZ'",
+                                         "b": "the report's eq. 1-2 denominator parameters b_1..b_NP' (per complex "
+                                              "pair pi - angle then radius, then -p per real pole)"}})
             return
         from rich.console import Console
         from rich.table import Table

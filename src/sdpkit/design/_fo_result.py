@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..methods import check_period
 from ..model import DiscreteModel
 from ..systems import LTISystem, as_system
@@ -18,6 +19,7 @@ from .cascade import Cascade
 # ---------------------------------------------------------------------------------------------
 # result
 # ---------------------------------------------------------------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class FOResult:
     """An FO design: the discrete model, its eq. 1-2 parameters and how it was found.

@@ -15,6 +15,7 @@ def register_td(design_app: typer.Typer) -> None:
     so importing this module never starts :mod:`sdpkit.cli`)."""
     from .._cli_workbench import DEN_HELP, NUM_HELP, input_from_cli, system_from_cli
     from ..cli import (  # first: sdpkit.cli registers the plugins on import
+        DESCENDING_Z,
         emit_json,
         user_errors,
     )
@@ -39,6 +40,7 @@ def register_td(design_app: typer.Typer) -> None:
         t_final: float = typer.Option(10.0, "--t-final", help="design horizon in seconds"),
         combined: bool = typer.Option(False, "--combined", help="with several inputs, also one model for all of them"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
         """Time-domain optimal discrete model (report 1.1.2): min-max, L1 or L2 error at the samples."""
         from .td import td
@@ -49,9 +51,10 @@ def register_td(design_app: typer.Typer) -> None:
             raise ValueError("--input is empty; give step, ramp or sine")
         inputs = [input_from_cli(k, amplitude, frequency, phase) for k in kinds]
         res = td(s, T, zeros, poles, complex_poles, inputs=inputs, criterion=criterion, pole_radius=pole_radius,
-                 exact_poles=exact_poles, t_final=t_final, combined=combined)
+                 exact_poles=exact_poles, t_final=t_final, combined=combined,
+                 progress=not (json_out or quiet))
         if json_out:
-            emit_json(res.summary())
+            emit_json({**res.summary(), "coefficient_order": {"num": DESCENDING_Z, "den": DESCENDING_Z}})
             return
         from rich.console import Console
         from rich.table import Table

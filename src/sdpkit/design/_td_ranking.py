@@ -9,6 +9,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..model import DiscreteModel
 from ..reference import reference
 from ..systems import LTISystem, as_system
@@ -18,6 +19,7 @@ from ._td_solve import CRITERIA
 
 
 # ---- the report's examples ranked ------------------------------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Ranking:
     """MSE, MAE and max error of several models on several inputs (one system, one T).
@@ -129,6 +131,7 @@ def ranking(system: Any, T: float, t_final: float, *, inputs: Any = ("step", "ra
 
 
 # ---- the error zone (the report's Fig. 1-7) --------------------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Zone:
     """The zone ``exact - half_width <= simulated <= exact + half_width`` of a design on

@@ -9,6 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..model import DiscreteModel
 from ..signals import Signal
 from ..systems import LTISystem
@@ -17,6 +18,7 @@ from .cascade import Cascade
 
 
 # ---- results -----------------------------------------------------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class TDDesign:
     """One time-domain design: a prototype for one input class, or the model for a
@@ -140,6 +142,7 @@ class TDDesign:
                 f"max_error={self.max_error:.6g}>")
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class TDResult:
     """The prototypes (one per input class), the optional weighted design, and how each

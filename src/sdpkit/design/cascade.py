@@ -67,6 +67,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..model import DiscreteModel
 from ..systems import LTISystem, pair_conjugates, zpk_to_ss
 from ._cascade_base import (
@@ -90,6 +91,7 @@ __all__ = [
 GAIN_RULES = ("steady-state", "free")
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Cascade:
     """The structure of an eq. 1-2 cascade: counts, fixed factors, gain rule, bounds.

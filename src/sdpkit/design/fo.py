@@ -33,6 +33,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._blas import single_threaded_blas
+from .._progress import with_progress
+from .._repr import notebook_repr
 from ..methods import check_period
 from ..systems import as_system
 from ._fo_grid import DEFAULT_GRID_COUNT, _weights, frequency_grid
@@ -76,6 +78,7 @@ def _count_arg(v: Any, what: str) -> int | None:
     return None if v is None else _count(v, what)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class FOOptions:
     """The options of :func:`fo` (every one checked when the object is made).
@@ -206,8 +209,9 @@ class FOOptions:
 _OPTION_NAMES = frozenset(f.name for f in fields(FOOptions))
 
 
+@with_progress
 def fo(system: Any, T: float, zeros: int | None = None, poles: int | None = None, complex_poles: int | None = None,
-       *, options: FOOptions | None = None, **option_values: Any) -> FOResult:
+       *, options: FOOptions | None = None, progress: Any = None, **option_values: Any) -> FOResult:
     """Frequency-domain optimal discrete model of ``system`` at period ``T`` (report §1.1.1).
 
     Parameters
@@ -221,6 +225,7 @@ def fo(system: Any, T: float, zeros: int | None = None, poles: int | None = None
     options : an :class:`FOOptions`; any of its fields may also be given as a keyword
         (``fo(sys, T, starts=4, rng=1)``), which overrides ``options``. ``seed=`` is
         accepted as the former name of ``rng``.
+    progress : see :mod:`sdpkit._progress` (a stage "FO design", one unit per local search).
 
     The gain follows the steady-state condition (:func:`~.cascade.steady_state_target`):
     the discrete DC gain equals the continuous one; with ``m`` integrators the model
@@ -239,10 +244,11 @@ def fo(system: Any, T: float, zeros: int | None = None, poles: int | None = None
     if option_values:
         o = o.replace(**option_values)
     with single_threaded_blas():
-        return _fo(system, T, zeros, poles, complex_poles, o)
+        return _fo(system, T, zeros, poles, complex_poles, o, progress)
 
 
-def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FOOptions) -> FOResult:
+def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FOOptions, progress: Any = None
+        ) -> FOResult:
     t0 = time.perf_counter()
     sys = as_system(system)
     if not sys.is_siso:
@@ -318,8 +324,10 @@ def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FO
     obj.scale = 1.0 / ref if ref > 0 else 1.0
 
     runs: list[tuple[float, np.ndarray, Any]] = []   # (E, theta, OptimizeResult)
+    tick = progress("FO design") if progress else (lambda: None)
 
     def local(x0: np.ndarray) -> tuple[float, np.ndarray, Any]:
+        tick()
         if P == 0:
             return obj.cost(x0), x0, None
         if reduced:
@@ -433,6 +441,7 @@ def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FO
 # ---------------------------------------------------------------------------------------------
 # time-domain checks of designed models
 # ---------------------------------------------------------------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ModelResponse:
     """One model's response to one input against the exact reference on its own grid."""

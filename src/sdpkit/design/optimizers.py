@@ -38,6 +38,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = ["OptimizeResult", "minimize", "OPTIMIZERS", "dfp", "wolfe_line_search"]
 
 OPTIMIZERS = ("lbfgsb", "lbfgsbjit", "dfp", "bfgs", "slsqp", "trf")
@@ -45,6 +47,7 @@ OPTIMIZERS = ("lbfgsb", "lbfgsbjit", "dfp", "bfgs", "slsqp", "trf")
 FunGrad = Callable[[np.ndarray], tuple[float, np.ndarray]]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class OptimizeResult:
     """The outcome of one local optimization."""

@@ -42,6 +42,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._progress import with_progress
+from .._repr import notebook_repr
 from ..systems import as_system
 from ._structure import _Structure, _structure, _whole
 from ._td_fit import (
@@ -191,11 +193,12 @@ def td_model(system: Any, T: float, zeros: int | None = None, poles: int | None 
                     _full_numerator(st.cascade, beta), model, obj, obj0, errors, solver, linear)
 
 
+@with_progress
 def td(system: Any, T: float, zeros: int | None = None, poles: int | None = None,
        complex_poles: int | None = None, *, inputs: Any = ("step",), criterion: str = "minmax",
        pole_radius: float | None = None, exact_poles: bool = False, t_final: float | None = None,
        weights: Any = None, combined: bool | None = None, gain_rule: bool = True, normalize: bool = True,
-       max_iter: int = 200) -> TDResult:
+       max_iter: int = 200, progress: Any = None) -> TDResult:
     """Time-domain optimal discrete models of ``system`` at period ``T`` (report §1.1.2).
 
     Parameters
@@ -223,6 +226,7 @@ def td(system: Any, T: float, zeros: int | None = None, poles: int | None = None
     normalize : divide each class's error by the RMS of its exact response (it changes
         only the weighted design).
     max_iter : iterations of the nonlinear program (free poles only).
+    progress : see :mod:`sdpkit._progress` (a stage "time-domain design", one unit per model).
 
     Returns
     -------
@@ -249,13 +253,20 @@ def td(system: Any, T: float, zeros: int | None = None, poles: int | None = None
     common = dict(zeros=zeros, poles=poles, complex_poles=complex_poles, criterion=crit, pole_radius=pole_radius,
                   exact_poles=exact_poles, t_final=tf, gain_rule=gain_rule, normalize=normalize, max_iter=mi,
                   evaluate_on=classes, _cache=cache, _st=st)
-    protos = tuple(td_model(sys, T, inputs=(s,), label=s.label, **common) for s in classes)
-    weighted = td_model(sys, T, inputs=classes, weights=w, label="weighted", **common) if combined else None
+    advance = progress("time-domain design", len(classes) + bool(combined))
+    protos = tuple(_ticked(td_model(sys, T, inputs=(s,), label=s.label, **common), advance) for s in classes)
+    weighted = _ticked(td_model(sys, T, inputs=classes, weights=w, label="weighted", **common), advance) if combined else None
     return TDResult(sys, T, crit, tf, st.constraint == "exact-poles", st.radius, st.gain_rule, classes, protos,
                     weighted)
 
 
+def _ticked(design: TDDesign, advance: Any) -> TDDesign:
+    advance()
+    return design
+
+
 # ---- the linear problem itself (for checks and benchmarks) ------------------------------------
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class LinearProblem:
     """The design with every pole fixed, as data: the scaled error is ``P gamma - r``

@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction as Fr
 from typing import Any, Sequence, TypeAlias
 
+from .._repr import notebook_repr
+
 __all__ = [
     "Multistep",
     "PredictorCorrector",
@@ -68,6 +70,7 @@ def _order_of(alpha, beta, tol: float = 0.0, top: int = 12) -> tuple[int, Fr | f
     return p, Fr(0)  # pragma: no cover - no formula here is exact to order 12
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Multistep:
     """``x(k+1) = sum alpha_i x(k+1-i) + T sum beta_i f(k+1-i)`` (see the module docs)."""
@@ -126,6 +129,7 @@ class Multistep:
         return tuple(float(b) for b in self.beta[1:])
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class PredictorCorrector:
     """An explicit ``predictor`` and an implicit ``corrector`` run as PECE."""
@@ -201,6 +205,7 @@ def stability_polynomial(a, b) -> tuple[Fr, ...]:
     return tuple(out)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class RungeKutta:
     """An explicit Butcher tableau ``(a, b, c)``, checked for its order."""

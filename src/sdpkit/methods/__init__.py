@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .. import integration
+from .._repr import notebook_repr
 from .._validate import check_period
 from ..diagnostics import SdpkitWarning as _SdpkitWarning
 from ..model import DiscreteModel
@@ -36,6 +37,7 @@ from ..systems import LTISystem, as_system
 __all__ = ["REGISTRY", "Method", "Option", "discretize", "get_method", "methods", "register"]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Option:
     """A method option: name, converter (float, int, ...), default and a check.
@@ -51,6 +53,7 @@ class Option:
     required: bool = False  # the method cannot run without it (no default)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Method:
     """A named method of the registry."""

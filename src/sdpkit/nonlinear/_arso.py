@@ -52,6 +52,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._progress import with_progress
+from .._repr import notebook_repr
+
 __all__ = ["ARSO", "ARSOResult", "ARSOHistory", "MultiStartResult", "arso", "arso_multistart", "dominates"]
 
 _CRITERIA = ("vector", "scalar")
@@ -95,6 +98,7 @@ def dominates(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(((a < b) | (zb & (a == 0))).all())
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ARSOHistory:
     """Every evaluation in order (row 0: the starting point)."""
@@ -114,6 +118,7 @@ class ARSOHistory:
             object.__setattr__(self, k, a)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ARSOResult:
     """The outcome of one ARSO run."""
@@ -396,6 +401,7 @@ def arso(
     return opt.result
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class MultiStartResult:
     """Independent ARSO runs from several starting points; ``best`` is picked as below.
@@ -435,6 +441,7 @@ def _pick_best(runs: Sequence[ARSOResult], weights) -> int:
     return int(np.argmin(scores))
 
 
+@with_progress
 def arso_multistart(
     objective: Callable[[np.ndarray], Sequence[float]],
     starts: Sequence[Sequence[float]],
@@ -442,7 +449,7 @@ def arso_multistart(
     seed: int | np.random.SeedSequence | None = None,
     workers: int | None = None,
     mp_context: str = "spawn",
-    progress: Callable[[], None] | None = None,
+    progress: Any = None,
     executor: Any = None,
     **options: Any,
 ) -> MultiStartResult:
@@ -455,7 +462,8 @@ def arso_multistart(
     ``mp_context`` is the multiprocessing start method (``"spawn"`` is safe with numba
     and threads; ``"fork"`` starts faster on Linux). ``executor``: an existing
     ``concurrent.futures`` executor to reuse (then ``workers`` and ``mp_context`` are
-    ignored and it is not shut down). ``progress()`` is called once per finished run.
+    ignored and it is not shut down). ``progress=``: see :mod:`sdpkit._progress` (a stage
+    "ARSO runs", one unit per finished run; a zero-argument callable is called per run).
     """
     import multiprocessing
     import os
@@ -467,6 +475,7 @@ def arso_multistart(
         raise ValueError("seed must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     children = ss.spawn(len(starts))
+    tick = progress("ARSO runs", len(starts))
     if workers is None:
         workers = min(len(starts), os.cpu_count() or 1)
     if not isinstance(workers, int) or workers < 1:
@@ -478,14 +487,12 @@ def arso_multistart(
         runs = []
         for f in futs:
             runs.append(f.result())
-            if progress is not None:
-                progress()
+            tick()
     elif workers == 1 or len(starts) == 1:
         runs = []
         for s, c in zip(starts, children):
             runs.append(_run_one(objective, s, c, options))
-            if progress is not None:
-                progress()
+            tick()
     else:
         try:
             ctx = multiprocessing.get_context(mp_context)
@@ -496,8 +503,7 @@ def arso_multistart(
             runs = []
             for f in futs:
                 runs.append(f.result())
-                if progress is not None:
-                    progress()
+                tick()
     weights = options.get("weights", getattr(objective, "weights", None))
     best = _pick_best(runs, weights)
     return MultiStartResult(tuple(runs), best, seed if isinstance(seed, (int, np.integer)) else None, workers)

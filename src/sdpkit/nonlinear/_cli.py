@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -27,6 +26,11 @@ def _project_defaults(path: Path) -> dict:
         return ValueError(f"{path}: [{key}] {problem}")
 
     return settings_from_table({k: v for k, v in nl.items() if k != "model"}, err)
+
+
+#: the order of the operator's coefficients in ``--json`` (``coefficient_order``)
+ARSO_ORDER = ("newest derivative first: lambdas[0] (the report's lambda_N) multiplies x'(k), the last "
+              "(lambda_0) x'(k-N); F(z) = T (lambda_N z^N + ... + lambda_0) / (z^N (z - 1)), eq. 1-22")
 
 
 def register(app: typer.Typer, design_app: typer.Typer) -> None:
@@ -54,6 +58,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                                                  "simulation sees it, default) or continuous"),
         mean_rule: Optional[str] = typer.Option(None, "--mean-rule", help="scan (mu = lambda* - m, default) or reversed"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
         """Search the operator x(k+1) = x(k) + T sum lambda_j x'(k-j) with ARSO on a maneuver.
 
@@ -63,6 +68,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         """
         import numpy as np
 
+        from .._progress import progress_scope
         from ._arso import ARSO, arso_multistart
         from ._modelfile import load_model
         from ._performance import OperatorObjective
@@ -109,43 +115,21 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         ARSO(x0, **options)  # validate the options before the (slower) reference
         ref = reference_solution(model, man_obj, T, convention=convention)
         obj = OperatorObjective(model, man_obj, T, startup, ref)
-        obj(x0)  # compile before the progress bar starts
-
-        show = not json_out and sys.stderr.isatty()
         nested = start is None and not flat
         levels = []
-        if nested:
-            n_runs = terms * restarts
-            if show:
-                from rich.console import Console
-                from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-                with Progress(TextColumn(f"ARSO-1 .. ARSO-{terms} runs"), BarColumn(), MofNCompleteColumn(),
-                              TimeElapsedColumn(), console=Console(stderr=True), transient=True) as prog:
-                    task = prog.add_task("runs", total=n_runs)
-                    levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(seed), restarts=restarts,
-                                           workers=workers or 1, progress=lambda: prog.advance(task), options=options,
-                                           classical=restarts > 1)
-            else:
+        with progress_scope(not (json_out or quiet)) as prog:
+            obj(x0)  # compiles the model (a "compiling kernels" stage on the first run)
+            if nested:
                 levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(seed), restarts=restarts,
-                                       workers=workers or 1, options=options, classical=restarts > 1)
-            res, runs = levels[-1].result, levels[-1].search.runs
-        elif restarts == 1:
-            res, runs = _single(obj, x0, seed, options, show)
-        else:
-            starts = [x0] * restarts
-            if show:
-                from rich.console import Console
-                from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-                with Progress(TextColumn("ARSO runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                              console=Console(stderr=True), transient=True) as prog:
-                    task = prog.add_task("runs", total=restarts)
-                    ms = arso_multistart(obj, starts, seed=seed, workers=workers, progress=lambda: prog.advance(task),
-                                         **options)
+                                       workers=workers or 1, progress=prog(f"ARSO-1 .. ARSO-{terms} runs",
+                                                                           terms * restarts),
+                                       options=options, classical=restarts > 1)
+                res, runs = levels[-1].result, levels[-1].search.runs
+            elif restarts == 1:
+                res, runs = _single(obj, x0, seed, options, prog)
             else:
-                ms = arso_multistart(obj, starts, seed=seed, workers=workers, **options)
-            res, runs = ms.best, ms.runs
+                ms = arso_multistart(obj, [x0] * restarts, seed=seed, workers=workers, progress=prog, **options)
+                res, runs = ms.best, ms.runs
         pct = 100.0 * res.J / np.where(obj.dynamic_range > 0, obj.dynamic_range, np.nan)
         out = {
             "lambdas": res.x.tolist(),
@@ -177,7 +161,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             ],
         }
         if json_out:
-            emit_json(out)
+            emit_json({**out, "coefficient_order": {k: ARSO_ORDER for k in ("lambdas", "start", "levels.lambdas")}})
             return
         from rich.console import Console
         from rich.table import Table
@@ -197,31 +181,18 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             con.print(f"  below: {lev['label']}: " + ", ".join(f"{v:.6g}" for v in lev["lambdas"]))
 
 
-def _single(obj, x0, seed, options, show):
+def _single(obj, x0, seed, options, prog):
+    """One ARSO run, its trials a stage of ``prog`` (the description shows the best J)."""
     from ._arso import arso
 
-    if not show:
+    if not prog:
         r = arso(obj, x0, seed=seed, **options)
         return r, (r,)
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    total = int(options.get("max_trials", 0)) or 1
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=Console(stderr=True), transient=True) as prog:
-        task = prog.add_task("ARSO", total=total)
-
+    with prog.stage("ARSO", int(options.get("max_trials", 0)) or None) as stage:
         def cb(opt):
             if opt.trials % 200 == 0 or opt.stop() is not None:
-                J = opt.J_best
-                prog.update(task, completed=opt.trials,
-                            description=f"ARSO: {opt.successes} successes, best J " + " ".join(f"{v:.3g}" for v in J))
+                stage.update(opt.trials, f"ARSO: {opt.successes} successes, best J "
+                             + " ".join(f"{v:.3g}" for v in opt.J_best))
 
         r = arso(obj, x0, seed=seed, callback=cb, **options)
     return r, (r,)

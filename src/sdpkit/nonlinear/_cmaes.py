@@ -17,11 +17,14 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = ["CMAESResult", "cmaes", "evaluations_to_reach", "Comparison", "compare_with_arso"]
 
 _PENALTY = 1e30
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class CMAESResult:
     """The best point found, its J and scalar value, and the run's history."""
@@ -147,6 +150,7 @@ def evaluations_to_reach(best: np.ndarray, seconds: np.ndarray, target: float) -
     return i + 1, float(np.asarray(seconds)[i])
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Comparison:
     """Evaluations and seconds ARSO and CMA-ES need to reach the same J.

@@ -22,6 +22,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = [
     "Schedule",
     "Constant",
@@ -63,6 +65,7 @@ class Schedule:
         return Sum((self, other))
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Constant(Schedule):
     value: float = 0.0
@@ -74,6 +77,7 @@ class Constant(Schedule):
         return np.full(t.shape, self.value)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Step(Schedule):
     """``amplitude`` from ``time`` on (0 before)."""
@@ -92,6 +96,7 @@ class Step(Schedule):
         return (self.time,)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Ramp(Schedule):
     """Slope ``slope`` from ``start``, held constant after ``end`` (if given)."""
@@ -117,6 +122,7 @@ class Ramp(Schedule):
         return (self.start,) if self.end is None else (self.start, self.end)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Piecewise(Schedule):
     """Values at breakpoints, ``interpolation`` ``"linear"`` or ``"hold"``.
@@ -156,6 +162,7 @@ class Piecewise(Schedule):
         return self.times
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Sum(Schedule):
     terms: tuple[Schedule, ...]
@@ -237,6 +244,7 @@ def frame_count(t_final: float, T: float) -> int:
     return n
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Maneuver:
     """A named input history: one schedule per input over ``[0, t_final]``.

@@ -34,6 +34,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import integration as integ
+from .._repr import notebook_repr
 from ..integration import Multistep, PredictorCorrector, RungeKutta
 
 __all__ = [
@@ -397,6 +398,7 @@ KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_start, _k_operator, _k_past, _
 # ---------------------------------------------------------------------------------------
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A simulated (or reference) run at the frame instants.

@@ -44,6 +44,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ._expr import ModelFileError
 from ._inputs import Maneuver
 
@@ -59,6 +60,7 @@ __all__ = [
 # --------------------------------------------------------------------------- results
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Linearization:
     """``dx' = A dx + B du`` at ``(x, u)``; ``characteristic_frequency`` is max |eigenvalue| (rad/s)."""
@@ -76,6 +78,7 @@ class Linearization:
         return float(np.max(np.abs(self.eigenvalues))) if self.eigenvalues.size else 0.0
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class TrimResult:
     """The trimmed values of the unknowns and the largest remaining derivative."""
@@ -88,6 +91,7 @@ class TrimResult:
 # --------------------------------------------------------------------------- the model
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class NonlinearModel:
     """A nonlinear model ``x' = f(x, u; p)`` with its initial state, inputs and maneuvers.

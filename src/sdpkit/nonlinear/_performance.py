@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..integration import resolve_startup, startup_code
 from ._inputs import Maneuver
 from ._integrators import Trajectory
@@ -23,6 +24,7 @@ from ._reference import reference_solution
 __all__ = ["Performance", "performance", "OperatorObjective"]
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class Performance:
     """J of one simulated run against its reference."""
@@ -66,6 +68,7 @@ def performance(sim: Trajectory, ref: Trajectory) -> Performance:
     return Performance(J, ref.dynamic_range, sim.states, sim.method, sim.T, sim.completed, sim.reason)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class OperatorObjective:
     """``J(lambdas)``: the performance vector of the operator family on one maneuver.

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ._inputs import Maneuver
 from ._integrators import Trajectory
 
@@ -96,6 +97,7 @@ def reference_solution(
                       True, t.size - 1, "", nfev)
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ReferenceCheck:
     """How much the reference moves when its tolerances are tightened by ``factor``."""

@@ -34,10 +34,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._progress import with_progress
+from .._repr import notebook_repr
 from ._arso import MultiStartResult, arso_multistart, dominates
 from ._integrators import Trajectory, integrator, simulate, spectral_radius
 from ._performance import OperatorObjective, Performance, performance
@@ -56,6 +58,7 @@ DEFAULT_ARSO_OPTIONS: dict[str, Any] = {
 }
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ARSOLevel:
     """ARSO with ``terms`` coefficients on one maneuver: all runs and the one kept."""
@@ -107,6 +110,7 @@ class ARSOLevel:
         return self.result.J
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class StabilityRow:
     """One method at one frame time: linear stability at trim and the simulation outcome."""
@@ -119,6 +123,7 @@ class StabilityRow:
     reason: str
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class ARSOStudy:
     """Everything the tables and plots of the study are made from."""
@@ -342,6 +347,7 @@ def nested_levels(obj, terms: Sequence[int], *, ss: np.random.SeedSequence | Non
     return out
 
 
+@with_progress
 def arso_study(
     model,
     *,
@@ -358,7 +364,7 @@ def arso_study(
     classical_starts: bool = True,
     compare: Sequence[str] = ("milne-reynolds", "hamming"),
     check: Sequence[str] = ("forward-difference", "ab-2", "ab-3", "delayed-tustin", "milne-reynolds", "hamming", "rk-4"),
-    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    progress: Any = None,
     mp_context: str = "spawn",
     **arso_options: Any,
 ) -> ARSOStudy:
@@ -369,7 +375,7 @@ def arso_study(
     (the samples held over each frame, as the simulation sees them) or ``"continuous"``
     (the schedule itself). ``arso_options`` override :data:`DEFAULT_ARSO_OPTIONS`
     (``sigma0``, ``n_reset``, ``n_stop``, ``max_trials``, ``bounds``, ``criterion``...).
-    ``progress(description, total)`` returns a function called once per unit of work.
+    ``progress``: see :mod:`sdpkit._progress` (True, False, None, a Progress or a callable).
     """
     t0 = time.perf_counter()
     names = list(model.maneuvers) if maneuvers is None else list(maneuvers)

@@ -23,13 +23,14 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         project: Path = typer.Argument(..., help="a TOML project file with a [parallel] table"),
         json_out: bool = typer.Option(False, "--json", help="print JSON: configurations, answer, best"),
         out: Path | None = typer.Option(None, "--out", help="also write the study's report into this folder"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
         """Partitioned simulation on P processors: error, predicted and measured frame time."""
         from .._cli_workbench import run_table_command
         from ._project import study_from_table, study_sections
 
         study, files = run_table_command(project, "parallel", study_from_table, study_sections,
-                                         json_out=json_out, out=out)
+                                         json_out=json_out, out=out, quiet=quiet)
         if study is None:
             return
         from rich.console import Console

@@ -21,9 +21,12 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+from .._repr import notebook_repr
+
 __all__ = ["METHOD_NAMES", "Method", "method"]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Method:
     """One integration method as data.

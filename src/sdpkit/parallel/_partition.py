@@ -23,12 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = ["COST_WEIGHTS", "Partition", "as_partition", "auto_partition", "block_cost"]
 
 #: relative cost of each operation kind for balancing (an add = 1)
 COST_WEIGHTS = {"add": 1.0, "mul": 1.0, "div": 4.0, "sqrt": 4.0, "fn": 20.0}
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Partition:
     """Blocks of state indices (each state in exactly one block), blocks ordered by their

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ._arith import format_params
 from ._engine import SCHEMES, compiled
 from ._methods import Method
@@ -33,6 +34,7 @@ __all__ = ["MAX_FRAMES", "PartitionedRun", "Prepared", "frame_stages", "prepare"
 MAX_FRAMES = 5_000_000
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class PartitionedRun:
     """One partitioned run: ``X[k]`` is the state at ``t[k] = k T``.

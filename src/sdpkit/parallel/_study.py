@@ -21,12 +21,13 @@ within a frame budget (T at most the budget) and an error budget.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .._progress import with_progress
 from ._cost import PROCESSORS, predict
 from ._cost import processor as get_processor
 from ._methods import method as get_method
@@ -141,6 +142,7 @@ def run_error(run_X: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return error_measure(run_X, ref, ranges)
 
 
+@with_progress
 def parallel_study(
     cases: Sequence[StudyCase],
     *,
@@ -159,9 +161,10 @@ def parallel_study(
     baseline_format: str = "sdp47",
     baseline_T: float = 1 / 32,
     answer_P: Sequence[int] | None = None,
-    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    progress: Any = None,
 ) -> ParallelStudy:
-    """Run the study (see the module docs). P values above a case's state count are skipped."""
+    """Run the study (see the module docs). P values above a case's state count are skipped.
+    ``progress``: see :mod:`sdpkit._progress` (one unit per configuration)."""
     if not cases:
         raise ValueError("the study needs at least one case")
     for mname in methods:

@@ -32,12 +32,15 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = ["OP_KINDS", "PartitionedSystem", "linear_system", "model_system", "with_feedback"]
 
 #: operation kinds counted by the cost model
 OP_KINDS = ("add", "mul", "div", "sqrt", "fn")
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class PartitionedSystem:
     """A system in the form the partitioned simulation runs (see the module docs).

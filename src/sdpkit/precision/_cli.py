@@ -23,13 +23,14 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         project: Path = typer.Argument(..., help="a TOML project file with a [system] and a [wordlength] table"),
         json_out: bool = typer.Option(False, "--json", help="print JSON: optimum, curves, claim"),
         out: Optional[Path] = typer.Option(None, "--out", help="also write the study's report into this folder"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
         """Round-off against truncation: total error against step for formats, roundings, methods."""
         from .._cli_workbench import run_table_command
         from ._project import study_from_table, study_sections
 
         study, files = run_table_command(project, "wordlength", study_from_table, study_sections,
-                                         json_out=json_out, out=out)
+                                         json_out=json_out, out=out, quiet=quiet)
         if study is None:
             return
         from rich.console import Console

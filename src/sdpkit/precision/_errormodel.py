@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
+
 __all__ = [
     "increment",
     "truncation_error",
@@ -157,6 +159,7 @@ def characteristic_frequency(A: Any) -> complex:
     return w
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class ErrorModel:
     """The analytic model for one method order, arithmetic and system.

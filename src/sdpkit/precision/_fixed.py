@@ -21,11 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ._formats import _as_float_array, as_generator, canonical_rounding
 
 __all__ = ["FixedFormat", "FixedResult", "Q"]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class FixedResult:
     """Quantized values and the event counts of one :meth:`FixedFormat.quantize` call.
@@ -55,6 +57,7 @@ def _nonneg_int(name: str, v: Any) -> int:
     return int(v)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class FixedFormat:
     """A fixed-point word Q(m, n) (see the module docstring)."""

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from . import _kernels as K
 
 __all__ = [
@@ -135,6 +136,7 @@ def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
     return v
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Format:
     """A binary floating-point format emulated in float64.

@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from .. import integration as integ
+from .._repr import notebook_repr
 from ..integration import PredictorCorrector, RungeKutta
 from . import _kernels as K
 from ._formats import Format, as_generator, canonical_rounding, get_format, rounding_code
@@ -97,6 +98,7 @@ def get_integrator(spec: Any) -> Any:
 # ---------------------------------------------------------------- results
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Simulation:
     """A simulated trajectory: ``x[k]`` is the state at ``t[k] = k*T`` (k = 0..n_steps)."""

@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._progress import with_progress
+from .._repr import notebook_repr
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
 from ._reference import step_states
@@ -59,6 +61,7 @@ def error_measure(x: np.ndarray, x_ref: np.ndarray, ranges: np.ndarray) -> np.nd
     return np.where(np.isfinite(e), e, np.inf)
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Curve:
     """Errors of one configuration over the steps: ``state_error[j, i]`` of state i at
@@ -76,6 +79,7 @@ class Curve:
         return f"{self.method} / {self.format} / {self.rounding}"
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Optimum:
     """The least total error of one configuration over the step grid.
@@ -102,6 +106,7 @@ class Optimum:
     T_model: float
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class ClaimCase:
     method: str
@@ -116,6 +121,7 @@ DEFAULT_CLAIM = {
 }
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class ClaimResult:
     """The report's comparison: ``ratio = slow_error / fast_error`` (total errors), and
@@ -131,6 +137,7 @@ class ClaimResult:
     state_ratio: tuple[float, ...]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class WordLengthStudy:
     """All results of :func:`wordlength_study` (see the module docstring)."""
@@ -254,6 +261,7 @@ def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) ->
     return arr
 
 
+@with_progress
 def wordlength_study(
     A: Any,
     B: Any,
@@ -271,7 +279,7 @@ def wordlength_study(
     seed: int = 0,
     state_names: Sequence[str] | None = None,
     startup: str = "rk4",
-    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    progress: Any = None,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
@@ -279,8 +287,7 @@ def wordlength_study(
     combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
     or None/False. ``seed`` drives stochastic rounding (each configuration and step gets
-    its own stream). ``progress(description, total)`` returns a callable run once per
-    simulation.
+    its own stream). ``progress``: see :mod:`sdpkit._progress` (one unit per simulation).
     """
     A = _matrix("A", A)
     n = A.shape[0]

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..codegen._ccode import CCode
 
 __all__ = ["Calibration", "RealtimeRun", "calibrate", "frame_stats", "run"]
@@ -50,6 +51,7 @@ def frame_stats(compute_ns: np.ndarray, lateness_ns: np.ndarray | None = None) -
     return out
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class RealtimeRun:
     """One real-time run: outputs, per-frame timings and what the system allowed.
@@ -89,6 +91,7 @@ class RealtimeRun:
         return s
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Calibration:
     """Compute time and wake-up lateness, and the highest sustainable frame rate.
