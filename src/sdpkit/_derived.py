@@ -205,9 +205,12 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     weight = 1.0 / np.maximum(1.0, s / np.maximum(np.abs(h), 1e-300))
     weight = weight / np.max(weight)
     best = None
+    dense = _Dense(A, B, C, D, poles, domain)
     if given is not None:
         gz, gp, gk = (np.asarray(given[0], complex), np.asarray(given[1], complex), float(given[2]))
         e, tol = response_error(zpk_eval(gz, gp, gk, pts), h, s)
+        if e <= tol:
+            e, tol = max((e, tol), dense.error(gz, gp, gk), key=lambda et: et[0] / et[1])
         chk = DerivedCheck(e, tol, e <= tol, "method", len(pts))
         if chk.reliable:
             return gz, gp, gk, chk, (pts, h, s)
@@ -266,6 +269,13 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     if cands:
         emin = min(c[3] for c in cands)
         good = [c for c in cands if c[3] <= c[4] and c[3] <= max(10.0 * emin, 1e-3 * c[4])]
+        # between the check points too: a dense grid (a form can agree at the check points
+        # and still be off between them)
+        for c in list(good):
+            de, dtol = dense.error(c[1], poles, c[2])
+            if de > dtol:
+                good.remove(c)
+                cands[cands.index(c)] = (c[0], c[1], c[2], de, dtol)
         if good:
             j, zj, k, e, tol = good[-1]
             route = "staircase" if best is None else "staircase (the method's zpk disagreed)"
@@ -276,6 +286,36 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     if best is None:
         return None, poles, None, DerivedCheck(float("inf"), TOL, False, "none", len(pts)), (pts, h, s)
     return (*best, (pts, h, s))
+
+
+class _Dense:
+    """The state space on a dense grid (400 angles up to 0.999 pi, or 400 frequencies for a
+    continuous system), evaluated once and only when a form is about to be accepted."""
+
+    def __init__(self, A, B, C, D, poles, domain: str):
+        self._args = (A, B, C, D, np.asarray(poles, complex), domain)
+        self._val: tuple | None = None
+
+    def _grid(self):
+        if self._val is None:
+            A, B, C, D, poles, domain = self._args
+            if domain == "z":
+                pts = np.exp(1j * np.linspace(0.0, 0.999 * np.pi, 400))
+            else:
+                r = np.abs(poles[np.abs(poles) > 0])
+                lo, hi = float(np.min(r, initial=1.0)), float(np.max(r, initial=1.0))
+                pts = 1j * np.concatenate([[0.0], np.geomspace(lo * 1e-2, hi * 1e2, 399)])
+            pts = _away_from_poles(pts, poles)
+            h, s = ss_eval(A, B, C, D, pts)
+            fin = np.isfinite(h)
+            self._val = (pts[fin], h[fin], s[fin])
+        return self._val
+
+    def error(self, zeros, poles, gain) -> tuple[float, float]:
+        pts, h, s = self._grid()
+        if not len(pts):
+            return 0.0, TOL
+        return response_error(zpk_eval(zeros, poles, gain, pts), h, s)
 
 
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
