@@ -31,6 +31,8 @@ _EXPORTS = {
                     "signals"),
     **dict.fromkeys(("SweepRecord", "SweepResult", "sweep"), "study"),
     **dict.fromkeys(("LTISystem", "as_system", "ss", "tf", "zpk"), "systems"),
+    "Table": "table",
+    "Progress": "_progress",
 }
 
 __all__ = [
@@ -81,6 +83,8 @@ __all__ = [
     "HorizonWarning",
     "PoleMappingWarning",
     "StabilityWarning",
+    "Table",
+    "Progress",
 ]
 
 

@@ -61,7 +61,7 @@ def summarize(value: Any, width: int = 48) -> str:
         items = list(value)
         open_, close = ("[", "]") if isinstance(value, list) else ("(", ")")
         if all(_is_scalar(x) or isinstance(x, str) for x in items):
-            s = open_ + ", ".join(summarize(x, 16) for x in items) + close
+            s = open_ + ", ".join(summarize(x, 16) for x in items) + ("," if len(items) == 1 and open_ == "(" else "") + close
             if len(s) <= width:
                 return s
             kinds = {type(x).__name__ for x in items}
@@ -84,6 +84,9 @@ def summarize(value: Any, width: int = 48) -> str:
         s = ""
     if s and len(s) <= width and "\n" not in s:
         return s
+    name = getattr(value, "label", None) or getattr(value, "name", None)
+    if isinstance(name, str) and len(name) + len(type(value).__name__) + 3 <= width:
+        return f"<{type(value).__name__} {name}>"
     return f"<{type(value).__name__}>"
 
 

@@ -30,6 +30,7 @@ from ._blas import blas_single_threaded
 from ._repr import notebook_repr
 from .diagnostics import HORIZON_PERIODS
 from .metrics import INDICES
+from .table import Tidy
 
 __all__ = ["MAX_HALVINGS", "RTOL", "STEP", "BudgetEntry", "Recommendation", "parse_budget", "recommend"]
 
@@ -93,7 +94,7 @@ class BudgetEntry:
 
 @notebook_repr
 @dataclass(frozen=True)
-class Recommendation:
+class Recommendation(Tidy):
     """Per-method largest T meeting ``budget`` and the best method (largest T)."""
 
     budget: Mapping[str, float]
@@ -111,6 +112,13 @@ class Recommendation:
                  **{f"{k} at T": e.values.get(k) for k in self.budget},
                  "T above": e.T_above,
                  **{f"{k} at T above": e.values_above.get(k) for k in self.budget}} for e in self.entries]
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """One dict per (method, input, channel, index of the budget): the budget, T found,
+        status, the index at T, the next period tried (T above) and the index there."""
+        return [{"method": e.method, "input": e.input, "channel": e.channel, "index": k, "budget": b,
+                 "T": e.T, "status": e.status, "value": e.values.get(k), "T_above": e.T_above,
+                 "value_above": e.values_above.get(k)} for e in self.entries for k, b in self.budget.items()]
 
     def as_dict(self) -> dict[str, Any]:
         return {"budget": dict(self.budget), "best": self.best, "best_T": self.best_T,

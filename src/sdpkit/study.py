@@ -46,6 +46,7 @@ from .methods import check_period, get_method
 from .metrics import INDICES
 from .signals import Signal, signal_from_spec
 from .systems import LTISystem
+from .table import Table, Tidy
 
 __all__ = ["SQUARED_INDICES", "MethodSpec", "OrderFit", "SweepRecord", "SweepResult", "method_specs", "sweep"]
 
@@ -175,7 +176,7 @@ class OrderFit:
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class SweepResult:
+class SweepResult(Tidy):
     """The tidy result of a sweep, with fitted orders, table views and diagnostics."""
 
     system: LTISystem
@@ -231,9 +232,23 @@ class SweepResult:
                 out[pos[r.method], per[r.T]] = what(r)
         return out
 
-    def table(self, input: str | None = None, index: str | None = None, channel: str | None = None) -> np.ndarray:
-        """Values as an array of shape (methods, periods)."""
-        return self._grid(input, index, channel, lambda r: r.value, np.nan, float)
+    def table(self, input: str | None = None, index: str | None = None, channel: str | None = None) -> Table:
+        """Values as a labelled :class:`sdpkit.Table` (an ndarray) of shape (methods, periods)."""
+        input, index, channel = self._select(input, index, channel)
+        if input not in self.input_labels:
+            raise KeyError(f"no input {input!r}; inputs: {self.input_labels}")
+        if index not in self.indices:
+            raise KeyError(f"no index {index!r}; indices: {list(self.indices)}")
+        return Table(self._grid(input, index, channel, lambda r: r.value, np.nan, float),
+                     [m.label for m in self.methods], self.periods, row_name="method", column_name="T",
+                     value_name=index, title=f"{index} for input {input}" + (f", channel {channel}" if channel else ""))
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """One dict per record: method, T, input, channel, index, value (NaN where not
+        finite), stable, flag, level, note (:meth:`to_pandas` makes them a DataFrame)."""
+        return [{"method": r.method, "T": r.T, "input": r.input, "channel": r.channel, "index": r.index,
+                 "value": r.value, "stable": r.stable, "flag": r.flag, "level": r.level, "note": r.note}
+                for r in self.records]
 
     def stable_table(self, input: str | None = None, channel: str | None = None) -> np.ndarray:
         """Whether each (method, period) model behaves like the plant (no flag)."""

@@ -13,6 +13,7 @@ from .._repr import notebook_repr
 from ..model import DiscreteModel
 from ..signals import Signal
 from ..systems import LTISystem
+from ..table import Table, Tidy
 from ._td_inputs import ERROR_KEYS, _aggregate
 from .cascade import Cascade
 
@@ -144,7 +145,7 @@ class TDDesign:
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class TDResult:
+class TDResult(Tidy):
     """The prototypes (one per input class), the optional weighted design, and how each
     does on every class.
 
@@ -218,11 +219,19 @@ class TDResult:
                 return d
         raise KeyError(f"no design {label!r}; designs: {', '.join(d.label for d in self.designs)}")
 
-    def cross(self, key: str = "max_error") -> np.ndarray:
-        """``key`` of every design (rows, :attr:`designs`) on every class (columns)."""
+    def cross(self, key: str = "max_error") -> Table:
+        """``key`` of every design (rows, :attr:`designs`) on every class (columns), a
+        labelled :class:`sdpkit.Table` (an ndarray)."""
         if key not in ERROR_KEYS:
             raise ValueError(f"unknown error key {key!r}; valid keys: {', '.join(ERROR_KEYS)}")
-        return np.array([[d.errors[c][key] for c in self.class_labels] for d in self.designs])
+        return Table(np.array([[d.errors[c][key] for c in self.class_labels] for d in self.designs]),
+                     [d.label for d in self.designs], self.class_labels, row_name="design", column_name="class",
+                     value_name=key, title=f"{key} of each design on each input class")
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """The cross table in long form: one dict per (design, class, error key)."""
+        return [{"design": d.label, "class": c, "error": k, "value": float(d.errors[c][k])}
+                for d in self.designs for c in self.class_labels for k in ERROR_KEYS]
 
     def choose(self, key: str = "max_error") -> TDDesign:
         """The design whose largest ratio ``error / best error of that class`` is smallest."""

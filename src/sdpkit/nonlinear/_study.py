@@ -40,6 +40,7 @@ import numpy as np
 
 from .._progress import with_progress
 from .._repr import notebook_repr
+from ..table import Tidy
 from ._arso import MultiStartResult, arso_multistart, dominates
 from ._integrators import Trajectory, integrator, simulate, spectral_radius
 from ._performance import OperatorObjective, Performance, performance
@@ -125,7 +126,7 @@ class StabilityRow:
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class ARSOStudy:
+class ARSOStudy(Tidy):
     """Everything the tables and plots of the study are made from."""
 
     model_name: str
@@ -145,6 +146,19 @@ class ARSOStudy:
     elapsed_s: float
     settings: Mapping[str, Any] = field(default_factory=dict)
     model: Any = field(default=None, repr=False)  # the model studied (to evaluate other coefficients)
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """One dict per level (maneuver, terms) and quantity: ``kind`` ``"lambda"`` (``name``
+        lambda_N .. lambda_0, newest derivative first) or ``"J"`` (``name`` the state, the RMS
+        error in its unit), with ``value`` and the level's ``label`` (:meth:`to_pandas`)."""
+        rows = []
+        for (man, k), lev in self.levels.items():
+            names = [f"lambda_{k - 1 - j}" for j in range(k)]
+            rows += [{"maneuver": man, "terms": k, "kind": "lambda", "name": n, "value": float(v), "label": lev.label}
+                     for n, v in zip(names, lev.lambdas)]
+            rows += [{"maneuver": man, "terms": k, "kind": "J", "name": s, "value": float(v), "label": lev.label}
+                     for s, v in zip(self.states, lev.J)]
+        return rows
 
     def objective(self, maneuver: str | None = None) -> OperatorObjective:
         """J as a function of the coefficients on a maneuver, with this study's T, start-up and reference."""

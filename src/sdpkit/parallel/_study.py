@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 
 from .._progress import with_progress
+from .._repr import notebook_repr
+from ..table import Tidy
 from ._cost import PROCESSORS, predict
 from ._cost import processor as get_processor
 from ._methods import method as get_method
@@ -49,6 +51,7 @@ class StudyCase:
     system: PartitionedSystem
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Config:
     """One configuration's result. ``predicted_s`` maps processor names to predicted frame
@@ -81,6 +84,7 @@ class Config:
         }
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class AnswerRow:
     case: str
@@ -103,8 +107,9 @@ class AnswerRow:
                 "baseline_T": self.baseline_T, "baseline_error": self.baseline_error, "gain": self.gain}
 
 
+@notebook_repr
 @dataclass(frozen=True)
-class ParallelStudy:
+class ParallelStudy(Tidy):
     configs: tuple[Config, ...]
     answer: tuple[AnswerRow, ...]
     best: tuple[Config, ...]
@@ -112,6 +117,13 @@ class ParallelStudy:
     frame_budget: float
     error_budget: float
     processors: Mapping[str, str] = field(default_factory=dict)
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """One dict per (configuration, processor): case, method, P, scheme, format, T,
+        error, processor, predicted_s, measured_s, real_time (:meth:`to_pandas`)."""
+        return [{"case": c.case, "method": c.method, "P": c.P, "scheme": c.scheme, "format": c.format, "T": c.T,
+                 "error": c.error, "processor": p, "predicted_s": s, "measured_s": c.measured_s,
+                 "real_time": c.real_time} for c in self.configs for p, s in c.predicted_s.items()]
 
     def to_dict(self) -> dict[str, Any]:
         return {

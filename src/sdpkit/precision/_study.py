@@ -30,6 +30,7 @@ import numpy as np
 
 from .._progress import with_progress
 from .._repr import notebook_repr
+from ..table import Tidy
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
 from ._reference import step_states
@@ -139,7 +140,7 @@ class ClaimResult:
 
 @notebook_repr
 @dataclass(frozen=True)
-class WordLengthStudy:
+class WordLengthStudy(Tidy):
     """All results of :func:`wordlength_study` (see the module docstring)."""
 
     A: np.ndarray
@@ -170,6 +171,13 @@ class WordLengthStudy:
             if (o.method, o.format, o.rounding) == (c.method, c.format, c.rounding):
                 return o
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def tidy(self) -> list[dict[str, Any]]:
+        """One dict per (configuration, step, state): method, format, rounding, T, state
+        (``"mean"`` for the mean over the states) and error (:meth:`to_pandas`)."""
+        return [{"method": c.method, "format": c.format, "rounding": c.rounding, "T": float(T), "state": s,
+                 "error": float(c.error[j] if s == "mean" else c.state_error[j, self.state_names.index(s)])}
+                for c in self.curves for j, T in enumerate(c.T) for s in (*self.state_names, "mean")]
 
     def to_dict(self) -> dict[str, Any]:
         """``{"optimum": [...], "curves": [...], "claim": {...}, ...}``, JSON-ready."""
