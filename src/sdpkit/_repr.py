@@ -64,10 +64,8 @@ def summarize(value: Any, width: int = 48) -> str:
             s = open_ + ", ".join(summarize(x, 16) for x in items) + ("," if len(items) == 1 and open_ == "(" else "") + close
             if len(s) <= width:
                 return s
-            kinds = {type(x).__name__ for x in items}
             if all(_is_scalar(x) for x in items) and items:
                 return f"[{len(items)} numbers, {_num(min(items, key=abs))} .. {_num(max(items, key=abs))}]"
-            return f"[{len(items)} {'/'.join(sorted(kinds))}]"
         kinds = sorted({type(x).__name__ for x in items})
         if len(items) <= 3:
             s = open_ + ", ".join(summarize(x, width // max(len(items), 1)) for x in items) + close
@@ -145,7 +143,7 @@ def notebook_repr(cls: C) -> C:
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"notebook_repr decorates dataclasses, not {cls.__name__}")
     if _generated(cls.__dict__.get("__repr__", cls.__repr__)):
-        cls.__repr__ = _repr  # type: ignore[assignment]
+        cls.__repr__ = _repr  # type: ignore[method-assign]
     if "_repr_html_" not in cls.__dict__:
         cls._repr_html_ = _repr_html_  # type: ignore[attr-defined]
     return cls

@@ -243,6 +243,13 @@ class SweepResult(Tidy):
                      [m.label for m in self.methods], self.periods, row_name="method", column_name="T",
                      value_name=index, title=f"{index} for input {input}" + (f", channel {channel}" if channel else ""))
 
+    def _repr_html_(self) -> str:
+        """The fields, then the first index's table for every input."""
+        from ._repr import html_fields
+
+        tabs = [self.table(i, self.indices[0])._repr_html_() for i in self.input_labels]
+        return html_fields(self) + "".join(tabs)
+
     def tidy(self) -> list[dict[str, Any]]:
         """One dict per record: method, T, input, channel, index, value (NaN where not
         finite), stable, flag, level, note (:meth:`to_pandas` makes them a DataFrame)."""
