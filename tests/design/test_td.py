@@ -295,7 +295,8 @@ def test_cli_json():
     r = run.invoke(app, args)
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
-    assert set(out) == {"num", "den", "gain", "max_error", "l1_error", "l2_error"}
+    assert set(out) == {"num", "den", "gain", "max_error", "l1_error", "l2_error", "coefficient_order"}
+    assert out["coefficient_order"]["den"].startswith("descending powers of z")
     ref = td(FOURTH, 0.05, 4, 4, inputs=[sd.sine(1, 1)], exact_poles=True, t_final=10.0)
     np.testing.assert_allclose(out["num"], ref.num, rtol=1e-9, atol=1e-15)
     assert out["max_error"] == pytest.approx(ref.max_error, rel=1e-9)
