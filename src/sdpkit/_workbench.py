@@ -388,6 +388,11 @@ def _step_section(system, pairs, T, t_final, suffix) -> Section:
                    key=f"step_info{suffix}")
 
 
+def _left_out_caption(fig) -> str:
+    left = getattr(fig, "sdp_left_out", ())
+    return ("; left out (not plotted as numbers): " + ", ".join(f"{lab} ({why})" for lab, why in left)) if left else ""
+
+
 def _responses_section(res, ch, chs, pairs, T_resp, ref_method, plots, suffix, full: bool = True) -> Section:
     plan = res._plan
     figs = []
@@ -399,22 +404,29 @@ def _responses_section(res, ch, chs, pairs, T_resp, ref_method, plots, suffix, f
         ref = Response(time_grid(T_resp, res.t_final), y, s(time_grid(T_resp, res.t_final)), s.label,
                        ref_method if chs.system is not None else "exact hybrid")
         resp = [replace(m.simulate(s, res.t_final), method=label) for label, m in pairs]
-        figs.append(FigureItem(f"responses_{tag}{i}", plots.plot_responses(ref, resp, f"responses to {s.label} at T = {T_resp:g} s{suffix}"),
-                               f"responses to {s.label} at T = {T_resp:g} s against the exact response{suffix}"))
+        fg = plots.plot_responses(ref, resp, f"responses to {s.label} at T = {T_resp:g} s{suffix}",
+                                  unstable=[lab for lab, m in pairs if not m.stable])
+        figs.append(FigureItem(f"responses_{tag}{i}", fg,
+                               f"responses to {s.label} at T = {T_resp:g} s against the exact response{suffix}"
+                               + _left_out_caption(fg)))
     if chs.system is not None and full:
         first = res.methods[0]
         s0 = res.inputs[0]
         per = list(res.periods)[-4:]
         refs = [reference(chs.system, s0, T=min(per) / 4, t_final=res.t_final, method=ref_method)]
-        resp = []
+        resp, bad_T = [], []
         fspec = next(sp for sp in res.methods if sp.label == first.label)
         for T in per:
             try:
-                resp.append(plan.model(fspec, T, chs).simulate(s0, res.t_final))
+                md = plan.model(fspec, T, chs)
             except ValueError:
-                pass
-        figs.append(FigureItem(f"periods{tag}", plots.plot_periods(refs, resp, f"{first.label} at several periods, input {s0.label}{suffix}"),
-                               f"{first.label} at several sampling periods{suffix}"))
+                continue
+            resp.append(md.simulate(s0, res.t_final))
+            if not md.stable:
+                bad_T.append(T)
+        fg = plots.plot_periods(refs, resp, f"{first.label} at several periods, input {s0.label}{suffix}", unstable=bad_T)
+        figs.append(FigureItem(f"periods{tag}", fg, f"{first.label} at several sampling periods{suffix}"
+                               + _left_out_caption(fg)))
         zp = [(lab, m) for lab, m in pairs if m.zeros is not None]
         ms, labs = [m for _, m in zp], [lab for lab, _ in zp]
         figs.append(FigureItem(f"bode{tag}", plots.plot_bode(chs.system, ms, title=f"Bode plot at T = {T_resp:g} s{suffix}", labels=labs),

@@ -129,16 +129,6 @@ def _fmt(cell: Any) -> str:
     return str(cell)
 
 
-def _png(fig: Any) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    try:
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-    except Exception:  # pragma: no cover
-        pass
-    return buf.getvalue()
 
 
 _CSS = """
@@ -223,6 +213,7 @@ def write_report(
     sections: Sequence[Section],
     *,
     extra: Mapping[str, Any] | None = None,
+    jobs: int | None = None,
 ) -> dict[str, Path]:
     """Render ``sections`` and write the report files into ``out_dir``.
 
@@ -230,13 +221,17 @@ def write_report(
     folder beside ``out_dir`` and swapped in (:func:`sdpkit._io.write_folder`): ``out_dir``
     holds the whole previous report or the whole new one, never a mix. Files in ``out_dir``
     that the previous report did not write are kept. Returns file name -> path.
+    ``jobs``: processes rendering the PNGs (None: ``SDPKIT_RENDER_JOBS``, else 1; 0: one
+    per CPU; see :func:`sdpkit._figrender.render_pngs`).
     """
     out_dir = check_out_path(out_dir, folder=True)
     names = [f.name for s in sections for f in s.figures]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ValueError(f"figure names must be unique in a report; repeated: {sorted(dup)}")
-    pngs = {f.name: _png(f.figure) for s in sections for f in s.figures}
+    from ._figrender import render_pngs
+
+    pngs = render_pngs({f.name: f.figure for s in sections for f in s.figures}, jobs=jobs)
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     try:
         from importlib.metadata import version

@@ -14,7 +14,8 @@ import re
 from typing import Any, Mapping
 
 from ..report import FigureItem, Section, Table
-from .td import CRITERIA, Ranking, TDResult, Zone, ranking, td, zone
+from ._plots_td import degenerate_zone, plot_zone
+from .td import CRITERIA, Ranking, TDResult, ranking, td, zone
 
 __all__ = ["plot_zone", "td_section", "ranking_section", "project_section", "TD_KEYS"]
 
@@ -22,31 +23,6 @@ __all__ = ["plot_zone", "td_section", "ranking_section", "project_section", "TD_
 TD_KEYS = ("T", "zeros", "poles", "complex_poles", "exact_poles", "pole_radius", "criterion", "inputs",
            "t_final", "weights", "combined", "gain_rule", "normalize", "max_iter", "rank", "compare", "fo",
            "title")
-
-
-def plot_zone(z: Zone, title: str = ""):
-    """Both responses in the zone ``exact +- eta`` (top) and the error against ``+-eta``."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
-    ax, ax2 = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
-    eta = z.half_width
-    ax.fill_between(z.t, z.exact - eta, z.exact + eta, color="tab:blue", alpha=0.18, lw=0,
-                    label=f"zone exact +- {eta:.3g}")
-    ax.plot(z.t, z.exact, "k-", lw=1.4, label="exact")
-    ax.plot(z.t, z.simulated, ".", ms=3, color="tab:red", label=f"model ({z.label})")
-    ax.set_ylabel("output")
-    ax.set_title(title or f"min-max zone, input {z.input}")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    e = z.simulated - z.exact
-    ax2.plot(z.t, e, ".-", ms=2, lw=0.7, color="tab:red")
-    ax2.axhline(eta, color="tab:blue", lw=0.8, ls="--")
-    ax2.axhline(-eta, color="tab:blue", lw=0.8, ls="--")
-    ax2.set_xlabel("t (s)")
-    ax2.set_ylabel("error")
-    ax2.grid(alpha=0.3)
-    return fig
 
 
 def _slug(text: str) -> str:
@@ -75,16 +51,22 @@ def td_section(result: TDResult, title: str | None = None, figure_prefix: str = 
         Table(("design", "solver", "objective", "gain A", "num (desc. z)", "den (desc. z)", "max |pole|"),
               tuple(coef_rows), caption="coefficients of every design (descending powers of z, den[0] = 1)"),
     )
-    figs = []
+    figs, flat = [], []
     for d in result.designs:
         for inp in d.inputs:
             sig = next(s for s in result.classes if s.label == inp)
             z = zone(d, result.system, sig, result.t_final)
+            if degenerate_zone(z):  # the design reduced to a hold equivalent: a line, not a zone
+                flat.append(f"{d.label} on {inp} (half-width {z.half_width:.2g})")
+                continue
             tag = d.label if d.label == inp else f"{d.label}_on_{inp}"
             name = _slug(f"{figure_prefix}_{result.criterion}_{tag}")
             figs.append(FigureItem(name, plot_zone(z, f"{result.criterion} design for {d.label}: zone on {inp}"),
                                    caption=f"{d.label} design on {inp}: the narrowest zone around the exact response "
                                            f"that holds the simulated one (half-width {z.half_width:.4g})"))
+    if flat:
+        text += ("\n\nZone figures left out (half-width at round-off: the design reduces to a hold equivalent, "
+                 "exact at the samples): " + "; ".join(flat) + ".")
     data = result.as_dict()
     records = tuple({"design": d.label, "criterion": result.criterion, "T": result.T, "input": inp, **errs}
                     for d in result.designs for inp, errs in d.errors.items())

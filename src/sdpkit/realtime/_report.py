@@ -11,25 +11,20 @@ __all__ = ["calibration_section", "histogram_figure", "run_section"]
 
 def histogram_figure(run: Any):
     """Histograms of the per-frame compute time and start lateness (us, log counts)."""
-    import matplotlib
+    from .._figstyle import PALETTE, finish, new_figure
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(9, 3.4), constrained_layout=True)
-    axes = fig.subplots(1, 2)
-    for ax, data, label in ((axes[0], run.compute_ns, "compute time per frame"),
-                            (axes[1], run.lateness_ns, "frame start lateness")):
+    fig, axes = new_figure(1, 2, width=3.6, height=2.6)
+    for ax, data, label in ((axes[0, 0], run.compute_ns, "compute time per frame"),
+                            (axes[0, 1], run.lateness_ns, "frame start lateness")):
         v = np.asarray(data, float) / 1e3
-        ax.hist(v, bins=60, color="#4477aa", log=True)
+        ax.hist(v, bins=60, color=PALETTE[0], log=True)
         for q, ls in ((50, ":"), (99, "--"), (99.9, "-.")):
-            ax.axvline(np.percentile(v, q), color="k", ls=ls, lw=0.8, label=f"p{q:g}")
+            ax.axvline(np.percentile(v, q), color="k", ls=ls, lw=0.9, label=f"p{q:g}")
         ax.set_xlabel(f"{label} (us)")
         ax.set_ylabel("frames")
-        ax.legend(fontsize=7)
-    fig.suptitle(f"{run.name}: {run.frames} frames of {run.frame_s * 1e3:g} ms, {run.overruns} overruns "
-                 f"({'SCHED_FIFO' if run.sched_fifo else 'normal scheduler'})", fontsize=9)
-    return fig
+    return finish(fig, axes, title=f"{run.name}: {run.frames} frames of {run.frame_s * 1e3:g} ms, {run.overruns} "
+                  f"overruns ({'SCHED_FIFO' if run.sched_fifo else 'normal scheduler'})",
+                  footnotes=["Vertical lines: percentiles of each panel's data."])
 
 
 def _table(summary: dict):
