@@ -20,7 +20,7 @@ from typing import Any, Mapping
 
 __all__ = ["render_png", "render_pngs", "render_jobs", "DPI"]
 
-#: resolution of the report's PNGs
+#: resolution of the PNGs of figures not laid out by sdpkit._figstyle (its own DPI is the same)
 DPI = 110
 _META = {"Software": None}
 #: below this many figures the fork costs more than it saves
@@ -49,20 +49,25 @@ def _laid_out(fig: Any) -> bool:
     return hasattr(fig, "_sdp_layout") or fig.get_layout_engine() is not None
 
 
-def render_png(fig: Any, dpi: float = DPI) -> bytes:
-    """One figure as PNG bytes, drawn once with Agg. A figure not laid out by
-    :func:`sdpkit._figstyle.finish` or a layout engine is cropped with ``bbox_inches='tight'``."""
+def render_png(fig: Any, dpi: float | None = None) -> bytes:
+    """One figure as PNG bytes, drawn once with Agg. A figure laid out by
+    :func:`sdpkit._figstyle.finish` renders at the resolution it was measured at (``dpi``
+    None); any other figure at ``DPI``, cropped with ``bbox_inches='tight'`` unless a
+    layout engine places it."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     if not isinstance(fig.canvas, FigureCanvasAgg):
         FigureCanvasAgg(fig)
     buf = io.BytesIO()
+    styled = hasattr(fig, "_sdp_layout")
     kw: dict[str, Any] = {} if _laid_out(fig) else {"bbox_inches": "tight"}
+    if dpi is None:
+        dpi = fig.dpi if styled else DPI
     fig.savefig(buf, format="png", dpi=dpi, metadata=_META, **kw)
     return buf.getvalue()
 
 
-def _render_many(figs: list[tuple[str, Any]], dpi: float) -> dict[str, bytes]:
+def _render_many(figs: list[tuple[str, Any]], dpi: float | None) -> dict[str, bytes]:
     out = {}
     for name, f in figs:
         try:
@@ -72,7 +77,7 @@ def _render_many(figs: list[tuple[str, Any]], dpi: float) -> dict[str, bytes]:
     return out
 
 
-def _worker(chunk: list[tuple[str, Any]], dpi: float, fd: int) -> None:  # pragma: no cover - in the child
+def _worker(chunk: list[tuple[str, Any]], dpi: float | None, fd: int) -> None:  # pragma: no cover - in the child
     import pickle
 
     try:
@@ -84,8 +89,9 @@ def _worker(chunk: list[tuple[str, Any]], dpi: float, fd: int) -> None:  # pragm
         f.write(data)
 
 
-def render_pngs(figures: Mapping[str, Any], jobs: int | None = None, dpi: float = DPI) -> dict[str, bytes]:
-    """Render ``name -> Figure`` to ``name -> PNG bytes`` (in the order given), over
+def render_pngs(figures: Mapping[str, Any], jobs: int | None = None, dpi: float | None = None) -> dict[str, bytes]:
+    """Render ``name -> Figure`` to ``name -> PNG bytes`` (in the order given; ``dpi`` as
+    in :func:`render_png`), over
     ``jobs`` forked processes (see the module text). Raises ``RuntimeError`` naming the
     first figure that fails; nothing is returned then."""
     items = list(figures.items())

@@ -39,7 +39,9 @@ MAX_DISTINCT = len(PALETTE) * len(LINESTYLES)
 #: the exact / reference trace: black, thick, under the others
 EXACT = {"color": "k", "lw": 1.7, "zorder": 1.5}
 FONT = {"title": 10.0, "label": 9.0, "tick": 8.0, "legend": 7.5, "foot": 7.5}
-DPI = 100.0
+#: the resolution figures are laid out at, and rendered at by :func:`sdpkit._figrender.render_png`:
+#: text widths do not scale exactly with the resolution (hinting), so measure where you render
+DPI = 110.0
 
 
 @dataclass(frozen=True)
@@ -237,7 +239,7 @@ def finish(fig: Any, axes: Any, *, title: str = "", legend: bool = True, handles
                 break
             leg.remove()
             ncol += 1
-        leg_w = bb.width / scale + 0.15
+        leg_w = 1.02 * bb.width / scale + 0.15
         leg_h = bb.height / scale
     else:
         leg_h = 0.0

@@ -131,7 +131,7 @@ def plot_fo_off_period(records: Sequence[Any], title: str = "") -> Figure:
     ax = axes[0, 0]
     styles = StyleMap(_design_key(r.label)[0] for r in records)
     left, errs = [], []
-    for r in records:
+    for k, r in enumerate(records):
         key, off = _design_key(r.label)
         e = np.asarray(r.response.y, float) - np.asarray(r.reference.y, float)
         why = trace_problem(r.response.y, r.reference.y, diverged=r.response.diverged, stable=r.stable)
@@ -139,8 +139,9 @@ def plot_fo_off_period(records: Sequence[Any], title: str = "") -> Figure:
             left.append((r.label, why))
             continue
         st = styles[key]
-        ms = 3.2 if len(e) <= 80 else 1.8
-        ax.plot(r.response.t, e, color=st.color, marker=st.marker, ls="--" if off else "-", lw=0.9, ms=ms,
+        n = max(1, len(e) // 16)   # ~16 markers a trace, staggered so coincident traces stay visible
+        ax.plot(r.response.t, e, color=st.color, marker=st.marker, ls="--" if off else "-", lw=0.9, ms=4.0,
+                markevery=(k % n, n),
                 mfc="none" if off else st.color, label=f"{r.label}: MSE {r.errors.get('mse', float('nan')):.3g}")
         errs.append(e)
     ax.axhline(0, color="k", lw=0.8)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Mapping, Sequence
 
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from .._figstyle import StyleMap, finish, fit_limits, new_figure
 
@@ -96,6 +97,7 @@ def plot_arso_history(results: Mapping[str, object], *, states: Sequence[str] | 
         succ = np.nonzero(h.success)[0]
         ax.plot(succ, np.min(rel[succ], axis=1), "k.", ms=3, label="successful trials")
         ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(NullFormatter())
         lim = fit_limits(rel, log=True, pad=0.05)
         if lim:
             ax.set_ylim(*lim)
