@@ -221,7 +221,7 @@ def finish(fig: Any, axes: Any, *, title: str = "", legend: bool = True, handles
     top += pad
     bot += pad
     if title:
-        sup = fig.text(0, 0, title, fontsize=FONT["title"], ha="center", va="top")
+        sup = fig.suptitle(title, fontsize=FONT["title"], ha="center", va="top")  # not in fig.texts (the notes)
         t_h = sup.get_window_extent(r).height / scale + 0.1
     else:
         sup, t_h = None, 0.05

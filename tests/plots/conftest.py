@@ -14,6 +14,8 @@ def boxes(fig):
     legs = [lg.get_window_extent(r) for lg in fig.legends] + [ax.get_legend().get_window_extent(r)
                                                                for ax in fig.axes if ax.get_legend()]
     texts = [t.get_window_extent(r) for t in fig.texts if t.get_text()]
+    if fig._suptitle is not None:
+        texts.append(fig._suptitle.get_window_extent(r))
     return r, fb, axes, legs, texts
 
 

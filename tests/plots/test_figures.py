@@ -118,3 +118,41 @@ def test_many_series_legend_stays_outside(lti):
     check_layout(fig)
     lines = [ln for ln in fig.axes[0].get_lines() if ln.get_label() and not ln.get_label().startswith("_")][1:]
     assert len({(ln.get_color(), ln.get_marker(), ln.get_linestyle()) for ln in lines}) == 40
+
+
+def test_domain_figures_share_the_style():
+    from types import SimpleNamespace
+
+    from sdpkit.precision._plots import plot_error_model
+    from sdpkit.realtime._report import histogram_figure
+
+    fig = plot_error_model(np.logspace(-7, -0.5, 60))
+    check_layout(fig)
+    assert len(labels(fig)) == 6 and "crossings" in footnote(fig)
+    rng = np.random.default_rng(2)
+    run = SimpleNamespace(compute_ns=rng.gamma(2.0, 2e3, 5000), lateness_ns=rng.gamma(1.5, 1e4, 5000), name="x",
+                          frames=5000, frame_s=1e-3, overruns=0, sched_fifo=False)
+    fig = histogram_figure(run)
+    check_layout(fig)
+    assert labels(fig) == ["p50", "p99", "p99.9"] and len(fig.axes) == 2
+
+
+def test_fo_off_period_versions_share_colour_and_marker(lti):
+    from types import SimpleNamespace
+
+    u = sp.step()
+    recs = []
+    for lab, T in (("fo-1 designed at 0.2, run at 0.1", 0.1), ("fo-1 designed at 0.1", 0.1), ("tustin at 0.1", 0.1)):
+        m = sp.discretize(lti, T, "zoh" if "run at" in lab else "tustin")
+        r = m.simulate(u, 10.0)
+        ref = sp.reference(lti, u, T=T, t_final=10.0)
+        recs.append(SimpleNamespace(label=lab, input="step", T=T, response=r, reference=ref, errors={"mse": 1e-3},
+                                    stable=True))
+    from sdpkit.design._plots_fo import plot_fo_off_period
+
+    fig = plot_fo_off_period(recs)
+    check_layout(fig)
+    lines = [ln for ln in fig.axes[0].get_lines() if not ln.get_label().startswith("_")]
+    a, b, c = lines
+    assert (a.get_color(), a.get_marker()) == (b.get_color(), b.get_marker()) != (c.get_color(), c.get_marker())
+    assert a.get_linestyle() != b.get_linestyle()
