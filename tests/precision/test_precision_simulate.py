@@ -15,8 +15,8 @@ from sdpkit.precision import (
     simulate_linear,
     simulate_model,
     simulate_native,
-    step_states,
 )
+from sdpkit.reference import uniform_states as step_states
 
 # eq. 2-14: short-period dynamics (x1 angle of attack, x2 pitch angle, x3 pitch rate)
 A = np.array([[-0.3236575, 0, 1], [0, 0, 1], [-1.169521, 0, -0.4809339]])

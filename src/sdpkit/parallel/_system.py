@@ -275,7 +275,7 @@ def linear_system(
         return np.broadcast_to(uval, (np.asarray(t).size, m)).copy()
 
     def reference(T, nsteps):
-        from ..precision import step_states
+        from ..reference import uniform_states as step_states
 
         return _linear_reference(A, B, uval, x0v, T, nsteps, step_states)
 

@@ -29,10 +29,10 @@ from ._errormodel import (
 )
 from ._fixed import FixedFormat, FixedResult, Q
 from ._formats import Format, custom_format, formats, get_format, roundings
-from ._ops import emulated_ops, native_ops
-from ._reference import step_states
+from ._ops import EmulatedOps, NativeOps32, NativeOps64, emulated_ops, native_ops
 from ._simulate import (
     Integrator,
+    PrecisionState,
     Simulation,
     get_integrator,
     integrators,
@@ -68,10 +68,13 @@ __all__ = [
     "get_integrator",
     "operator_integrator",
     "Simulation",
+    "PrecisionState",
+    "EmulatedOps",
+    "NativeOps32",
+    "NativeOps64",
     "simulate_linear",
     "simulate_native",
     "simulate_model",
-    "step_states",
     "increment",
     "truncation_error",
     "roundoff_error",

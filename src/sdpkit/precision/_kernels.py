@@ -266,7 +266,7 @@ def _two_prod(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+def _add_exact(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a + b`` (both doubles) in the format."""
     s = a + b
     if s == 0.0:
@@ -293,13 +293,7 @@ def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
 
 
 @njit(cache=True, error_model="numpy")
-def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
-    """Correctly rounded ``a - b``."""
-    return add_scalar(a, -b, t, emin, emax, sub, sat, mode, r63)
-
-
-@njit(cache=True, error_model="numpy")
-def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+def _mul_exact(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a * b``."""
     p = a * b
     ap = abs(p)
@@ -320,7 +314,7 @@ def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
 
 
 @njit(cache=True, error_model="numpy")
-def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+def _div_exact(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a / b`` (the tail's sign from the exact residual)."""
     if a == 0.0 or b == 0.0 or a != a or b != b or math.isinf(a) or math.isinf(b):
         return round_scalar(a / b, t, emin, emax, sub, sat, mode, r63)
@@ -334,7 +328,7 @@ def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
 
 
 @njit(cache=True, error_model="numpy")
-def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
+def _sqrt_exact(a, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded square root (the tail's sign from the exact residual a - s*s)."""
     if a != a or a == 0.0:  # NaN, and sqrt(-0) = -0
         return a
@@ -353,6 +347,141 @@ def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
     p, err = _two_prod(s, s)
     r = (m2 - p) - err
     return round_core(s, _direction(s, r), k, t, emin, emax, sub, sat, mode, r63)
+
+
+# ---------------------------------------------------------------- the fast front end
+# RN64(v), the double nearest the exact result v, rounds to the same format value as v
+# unless it lies exactly on a rounding boundary of the format (a grid point for the
+# directed modes, a midpoint for nearest): the boundaries are doubles, so v and RN64(v)
+# lie in the same open interval between two of them. Only then is the error-free
+# transformation needed, and only its sign. (For t <= 26 and format operands, Figueroa's
+# theorem says double rounding to nearest is innocuous outright; the boundary test covers
+# every t <= 53 and any double operands.)
+_SIGN = np.int64(-9223372036854775807 - 1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fast(s, t, emin, emax, sat, mode):
+    """``(True, round(s))`` when that is the rounding of the exact value, else ``(False, s)``."""
+    u = _bits(s)
+    a = u & _ABS
+    ef = a >> 52
+    sh = 53 - t
+    mask = (int64(1) << sh) - 1
+    rem = a & mask
+    half = (mask + 1) >> 1
+    ok = mode != STOCHASTIC and ef != 0 and ef >= emin + 1023 and ef <= emax + 1023
+    # nearest: not a midpoint (t = 53: RN64 is the answer); directed: not on the grid
+    ok = ok and ((rem != half or sh == 0) if mode == NEAREST else rem != 0)
+    down = mode == ZERO or (mode == UP) == (u < 0)
+    inc = half if mode == NEAREST else (int64(0) if down else mask)
+    a2 = (a + inc) & ~mask
+    big = (a2 >> 52) > emax + 1023
+    r = _from_bits(a2 | (u & _SIGN))
+    if ok and big:
+        r = _overflow(u < 0, t, emax, sat, mode)
+    return ok, (r if ok else s)
+
+
+@njit(cache=True, error_model="numpy")
+def _settle(s, d, t, emin, emax, sub, sat, mode, r63):
+    """Round ``s + tail`` with ``s = RN64(s + tail)`` and ``d`` the tail's direction (as in
+    :func:`round_core`), on the bit pattern when ``s``'s binade is normal in the format."""
+    u = _bits(s)
+    a = u & _ABS
+    ef = a >> 52
+    lo = emin + 1023
+    if mode != STOCHASTIC and ef != 0 and ef >= lo and ef <= emax + 1023:
+        sh = 53 - t
+        step = int64(1) << sh
+        mask = step - 1
+        rem = a & mask
+        a2 = a
+        if mode == NEAREST:
+            if sh > 0:
+                half = step >> 1
+                if rem != half or d > 0:
+                    a2 = (a + half) & ~mask
+                elif d < 0:
+                    a2 = a & ~mask
+                else:  # an exact tie: to even (t = 1 keeps only the odd leading bit)
+                    a2 = (a + half - 1 + (((a >> sh) & 1) | int64(t == 1))) & ~mask
+        else:
+            grow = mode != ZERO and (mode == UP) != (u < 0)
+            if rem != 0:
+                a2 = (a + mask) & ~mask if grow else a & ~mask
+            elif grow and d > 0:
+                a2 = a + step
+            elif not grow and d < 0:
+                a2 = a - step if (a - step) >> 52 >= lo else int64(-1)
+        if a2 >= 0:
+            if (a2 >> 52) > emax + 1023:
+                return _overflow(u < 0, t, emax, sat, mode)
+            return _from_bits(a2 | (u & _SIGN))
+    return round_core(s, d, 0, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, error_model="numpy")
+def _add_slow(a, b, s, t, emin, emax, sub, sat, mode, r63):
+    if s != 0.0 and s - s == 0.0:  # finite, not zero: TwoSum is exact
+        bb = s - a
+        err = (a - (s - bb)) + (b - bb)
+        return _settle(s, _direction(s, err), t, emin, emax, sub, sat, mode, r63)
+    return _add_exact(a, b, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a + b`` (both doubles) in the format."""
+    s = a + b
+    ok, v = _fast(s, t, emin, emax, sat, mode)
+    if ok:
+        return v
+    return _add_slow(a, b, s, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, error_model="numpy")
+def _mul_slow(a, b, p, t, emin, emax, sub, sat, mode, r63):
+    ap = abs(p)
+    if ap > 1e-290 and ap < 1e300 and abs(a) < 1e290 and abs(b) < 1e290:
+        err = _two_prod_err(a, b, p)
+        return _settle(p, _direction(p, err), t, emin, emax, sub, sat, mode, r63)
+    return _mul_exact(a, b, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a * b``."""
+    p = a * b
+    ok, v = _fast(p, t, emin, emax, sat, mode)
+    if ok:
+        return v
+    return _mul_slow(a, b, p, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def div_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a / b`` (the tail's sign from the exact residual)."""
+    ok, v = _fast(a / b, t, emin, emax, sat, mode)
+    if ok:
+        return v
+    return _div_exact(a, b, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded square root (the tail's sign from the exact residual a - s*s)."""
+    if a > 0.0:
+        ok, v = _fast(math.sqrt(a), t, emin, emax, sat, mode)
+        if ok:
+            return v
+    return _sqrt_exact(a, t, emin, emax, sub, sat, mode, r63)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
+    """Correctly rounded ``a - b``."""
+    return add_scalar(a, -b, t, emin, emax, sub, sat, mode, r63)
 
 
 # ---------------------------------------------------------------- vectorized drivers
@@ -426,175 +555,3 @@ def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
     for i in range(a.size):
         r = rnd[i] if stoch else int64(0)
         out[i] = sqrt_scalar(a[i], t, emin, emax, sub, sat, mode, r)
-
-
-# ---------------------------------------------------------------- linear simulations
-# (in this file: numba's cache notices changes to a function's own file only);
-# fp = (t, emin, emax, sub, sat, mode), mode NATIVE64 / NATIVE32: hardware arithmetic.
-NATIVE64, NATIVE32 = -1, -2
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _rnd(mode, state):
-    if mode == STOCHASTIC:
-        return splitmix63(state)
-    return int64(0)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _add(a, b, fp, state):
-    if fp[5] == NATIVE64:
-        return a + b
-    if fp[5] == NATIVE32:
-        return np.float64(np.float32(np.float32(a) + np.float32(b)))
-    return add_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _mul(a, b, fp, state):
-    if fp[5] == NATIVE64:
-        return a * b
-    if fp[5] == NATIVE32:
-        return np.float64(np.float32(np.float32(a) * np.float32(b)))
-    return mul_scalar(a, b, fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], _rnd(fp[5], state))
-
-
-@njit(cache=True, error_model="numpy")
-def _deriv_e(A, B, x, u, f, fp, state):
-    n = A.shape[0]
-    m = B.shape[1]
-    for i in range(n):
-        acc = _mul(A[i, 0], x[0], fp, state)
-        for j in range(1, n):
-            acc = _add(acc, _mul(A[i, j], x[j], fp, state), fp, state)
-        for j in range(m):
-            acc = _add(acc, _mul(B[i, j], u[j], fp, state), fp, state)
-        f[i] = acc
-
-
-@njit(cache=True, error_model="numpy")
-def _stage_u(U, Uc, code, k):
-    if code < 0:  # -1: u(k), -2: u(k + 1)
-        return U[k - 1 - code]
-    return Uc[code, k]
-
-
-@njit(cache=True, error_model="numpy")
-def _comb(al, X, V, k, i, fp, state):
-    """``sum_q al[q] x(k - q)`` for state i (``x(-j)`` from the virtual past ``V``)."""
-    acc = 0.0
-    first = True
-    for q in range(al.size):
-        if al[q] != 0.0:
-            v = X[k - q, i] if k - q >= 0 else V[q - k - 1, i]
-            term = v if al[q] == 1.0 else _mul(al[q], v, fp, state)
-            acc = term if first else _add(acc, term, fp, state)
-            first = False
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _dsum(c, F, i, fp, state):
-    """``sum_q c[q] F[q]`` for state i, in order (``c`` premultiplied by T)."""
-    d = _mul(c[0], F[0, i], fp, state)
-    for q in range(1, c.size):
-        d = _add(d, _mul(c[q], F[q, i], fp, state), fp, state)
-    return d
-
-
-@njit(cache=True, error_model="numpy")
-def sim_linear(A, B, U, Uc, x0, prog, aT, w, sc, fp, state, n_start, start, n_steps, X):
-    """Linear simulation ``x' = A x + B u`` of one method program, every operation via fp.
-
-    ``prog = (kind, pa, pc, ca, cc, vT, gT, T, tol)`` (see ``_simulate._program``):
-    kind 0 explicit multistep, 1 PECE, 2 implicit (fixed-point iteration to ``tol``),
-    3 Runge-Kutta (``aT, w, sc``; for kinds 0..2 RK4's, used by the ``start`` 0 start-up).
-    Returns -1, or the frame where an implicit step did not converge.
-    """
-    kind, pa, pc, ca, cc, vT, gT, T, tol = prog
-    n = A.shape[0]
-    R = vT.size
-    F = np.zeros((R, n))
-    V = np.zeros((R, n))
-    s = w.size
-    K = np.zeros((s, n))
-    f = np.empty(n)
-    xs = np.empty(n)
-    xp = np.empty(n)
-    X[0, :] = x0
-    for k in range(n_steps):
-        x = X[k]
-        _deriv_e(A, B, x, U[k], f, fp, state)
-        if k == 0:
-            for q in range(R):
-                for i in range(n):
-                    F[q, i] = f[i] if start != 3 else 0.0
-                    V[q, i] = x0[i]
-                    if start == 1:
-                        V[q, i] = _add(x0[i], _mul(vT[q], f[i], fp, state), fp, state)
-        else:
-            for q in range(R - 1, 0, -1):
-                F[q, :] = F[q - 1, :]
-        F[0, :] = f
-        if kind == 3 or (k < n_start and start == 0):
-            K[0, :] = f
-            for st in range(1, s):
-                for i in range(n):
-                    acc = 0.0
-                    first = True
-                    for j in range(st):
-                        if aT[st, j] != 0.0:
-                            term = _mul(aT[st, j], K[j, i], fp, state)
-                            acc = term if first else _add(acc, term, fp, state)
-                            first = False
-                    xs[i] = _add(x[i], acc, fp, state) if not first else x[i]
-                _deriv_e(A, B, xs, _stage_u(U, Uc, sc[st], k), K[st], fp, state)
-            for i in range(n):
-                acc = 0.0
-                first = True
-                for st in range(s):
-                    if w[st] != 0.0:
-                        kv = K[st, i]
-                        term = kv if w[st] == 1.0 else (_add(kv, kv, fp, state) if w[st] == 2.0 else _mul(w[st], kv, fp, state))
-                        acc = term if first else _add(acc, term, fp, state)
-                        first = False
-                X[k + 1, i] = _add(x[i], _mul(gT, acc, fp, state), fp, state)
-        elif k < n_start:  # Euler start-up
-            for i in range(n):
-                X[k + 1, i] = _add(x[i], _mul(T, f[i], fp, state), fp, state)
-        elif kind == 0:
-            for i in range(n):
-                X[k + 1, i] = _add(_comb(pa, X, V, k, i, fp, state), _dsum(pc, F, i, fp, state), fp, state)
-        elif kind == 1:
-            for i in range(n):
-                xp[i] = _add(_comb(pa, X, V, k, i, fp, state), _dsum(pc, F, i, fp, state), fp, state)
-            _deriv_e(A, B, xp, U[k + 1], xs, fp, state)
-            for i in range(n):
-                d = _mul(cc[0], xs[i], fp, state)
-                for q in range(1, cc.size):
-                    d = _add(d, _mul(cc[q], F[q - 1, i], fp, state), fp, state)
-                X[k + 1, i] = _add(_comb(ca, X, V, k, i, fp, state), d, fp, state)
-        else:
-            for i in range(n):
-                d = _mul(cc[1], F[0, i], fp, state) if cc.size > 1 else 0.0
-                for q in range(2, cc.size):
-                    d = _add(d, _mul(cc[q], F[q - 1, i], fp, state), fp, state)
-                xp[i] = _add(_comb(ca, X, V, k, i, fp, state), d, fp, state)  # the constant part
-                xs[i] = x[i]
-            done = False
-            for _it in range(200):
-                _deriv_e(A, B, xs, U[k + 1], f, fp, state)
-                big = 0.0
-                scale = 0.0
-                for i in range(n):
-                    xn = _add(xp[i], _mul(cc[0], f[i], fp, state), fp, state)
-                    big = max(big, abs(xn - xs[i]))
-                    scale = max(scale, abs(xn))
-                    xs[i] = xn
-                if big <= tol * scale:
-                    done = True
-                    break
-            if not done:
-                return k
-            X[k + 1, :] = xs
-    return -1

@@ -11,11 +11,13 @@ to the chosen format::
         return dx
 
 The function is compiled with numba (it must be numba-compatible: numpy arrays, math,
-loops) and the ops object is a numba jitclass, so the whole simulation runs compiled.
-Constants written in the model (9.81, 0.1) are doubles: pass them through
-``ops.store(c)`` (or give them as format values) if their storage must be rounded too;
-:func:`sdpkit.precision.simulate_model` rounds the state, the input and the time it
-passes to ``f``.
+loops). An ops object is a small named tuple (the format's integers and, for stochastic
+rounding, the state of its random bits); its methods are numba overloads, so the whole
+simulation runs compiled and the loops over linear systems are cached on disk. The
+same methods work from Python. Constants written in the model (9.81, 0.1) are doubles:
+pass them through ``ops.store(c)`` (or give them as format values) if their storage
+must be rounded too; :func:`sdpkit.precision.simulate_model` rounds the state, the
+input and the time it passes to ``f``.
 
 Three kinds of ops:
 
@@ -24,239 +26,270 @@ Three kinds of ops:
   ``sin, cos, tan, exp, log, tanh, atan, atan2, pow`` are the float64 function's result
   rounded once: faithful, correctly rounded except when the float64 result lies within
   one float64 ulp of a rounding boundary);
-- :func:`native_ops` with ``float32``: each operation done in float32 hardware
-  arithmetic (numpy float32 semantics, values held in float64 variables);
-- :func:`native_ops` with ``float64``: plain float64 arithmetic.
+- :func:`native_ops` with ``float32`` (:class:`NativeOps32`): each operation done in
+  float32 hardware arithmetic (numpy float32 semantics, values held in float64 variables);
+- :func:`native_ops` with ``float64`` (:class:`NativeOps64`): plain float64 arithmetic.
+
+Stochastic rounding draws its bits from a counter-based SplitMix64 stream: the ``i``-th
+rounded operation uses ``mix(key + i * gamma)``, so the stream is a pure function of the
+key and the operation's index (:attr:`EmulatedOps.state` holds ``key + i * gamma``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-from numba import float64, int64, uint64
-from numba.experimental import jitclass
+from numba import njit, types
+from numba.extending import overload_method
 
 from . import _kernels as K
 
-__all__ = ["EmulatedOps", "NativeOps32", "NativeOps64", "emulated_ops", "native_ops"]
+__all__ = ["EmulatedOps", "NativeOps32", "NativeOps64", "emulated_ops", "native_ops", "seed_state"]
+
+_UNARY = ("sin", "cos", "tan", "exp", "log", "tanh", "atan")
 
 
-@jitclass(
-    [
-        ("t", int64),
-        ("emin", int64),
-        ("emax", int64),
-        ("sub_", int64),
-        ("sat", int64),
-        ("mode", int64),
-        ("state", uint64[:]),
-        ("count", int64),
-    ]
-)
-class EmulatedOps:
+class EmulatedOps(NamedTuple):
     """Correctly rounded arithmetic in an emulated format (see the module docstring).
 
-    ``count`` is the number of rounded operations done so far.
+    ``t, emin, emax, subnormals, sat``: the format's integers; ``mode``: the rounding
+    code; ``state``: a uint64 array of one, the SplitMix64 counter of stochastic rounding.
     """
 
-    def __init__(self, t, emin, emax, sub_, sat, mode, state):
-        self.t = t
-        self.emin = emin
-        self.emax = emax
-        self.sub_ = sub_
-        self.sat = sat
-        self.mode = mode
-        self.state = state
-        self.count = 0
-
-    def _r(self):
-        self.count += 1
-        if self.mode == K.STOCHASTIC:
-            return K.splitmix63(self.state)
-        return int64(0)
-
-    def store(self, a):
-        r = self._r()
-        return K.round_scalar(float64(a), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def add(self, a, b):
-        r = self._r()
-        return K.add_scalar(float64(a), float64(b), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def sub(self, a, b):
-        r = self._r()
-        return K.sub_scalar(float64(a), float64(b), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def mul(self, a, b):
-        r = self._r()
-        return K.mul_scalar(float64(a), float64(b), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def div(self, a, b):
-        r = self._r()
-        return K.div_scalar(float64(a), float64(b), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def sqrt(self, a):
-        r = self._r()
-        return K.sqrt_scalar(float64(a), self.t, self.emin, self.emax, self.sub_, self.sat, self.mode, r)
-
-    def neg(self, a):
-        return -float64(a)
-
-    def abs(self, a):
-        return abs(float64(a))
-
-    def sin(self, a):
-        return self.store(math.sin(a))
-
-    def cos(self, a):
-        return self.store(math.cos(a))
-
-    def tan(self, a):
-        return self.store(math.tan(a))
-
-    def exp(self, a):
-        return self.store(math.exp(a))
-
-    def log(self, a):
-        return self.store(math.log(a))
-
-    def tanh(self, a):
-        return self.store(math.tanh(a))
-
-    def atan(self, a):
-        return self.store(math.atan(a))
-
-    def atan2(self, a, b):
-        return self.store(math.atan2(a, b))
-
-    def pow(self, a, b):
-        return self.store(math.pow(a, b))
+    t: int
+    emin: int
+    emax: int
+    subnormals: int
+    sat: int
+    mode: int
+    state: np.ndarray
 
 
-@jitclass([("count", int64)])
-class NativeOps32:
+class NativeOps32(NamedTuple):
     """Native float32 arithmetic: operands and results are float32 values (held in float64)."""
 
-    def __init__(self):
-        self.count = 0
-
-    def store(self, a):
-        self.count += 1
-        return float64(np.float32(a))
-
-    def add(self, a, b):
-        self.count += 1
-        return float64(np.float32(a) + np.float32(b))
-
-    def sub(self, a, b):
-        self.count += 1
-        return float64(np.float32(a) - np.float32(b))
-
-    def mul(self, a, b):
-        self.count += 1
-        return float64(np.float32(a) * np.float32(b))
-
-    def div(self, a, b):
-        self.count += 1
-        return float64(np.float32(a) / np.float32(b))
-
-    def sqrt(self, a):
-        self.count += 1
-        return float64(np.sqrt(np.float32(a)))
-
-    def neg(self, a):
-        return -float64(a)
-
-    def abs(self, a):
-        return abs(float64(a))
-
-    def sin(self, a):
-        return self.store(math.sin(a))
-
-    def cos(self, a):
-        return self.store(math.cos(a))
-
-    def tan(self, a):
-        return self.store(math.tan(a))
-
-    def exp(self, a):
-        return self.store(math.exp(a))
-
-    def log(self, a):
-        return self.store(math.log(a))
-
-    def tanh(self, a):
-        return self.store(math.tanh(a))
-
-    def atan(self, a):
-        return self.store(math.atan(a))
-
-    def atan2(self, a, b):
-        return self.store(math.atan2(a, b))
-
-    def pow(self, a, b):
-        return self.store(math.pow(a, b))
+    float32: int = 1
 
 
-@jitclass([("count", int64)])
-class NativeOps64:
+class NativeOps64(NamedTuple):
     """Plain float64 arithmetic."""
 
-    def __init__(self):
-        self.count = 0
+    float64: int = 1
 
-    def store(self, a):
-        return float64(a)
 
-    def add(self, a, b):
-        return float64(a) + float64(b)
+# ---------------------------------------------------------------- compiled operations
 
-    def sub(self, a, b):
-        return float64(a) - float64(b)
 
-    def mul(self, a, b):
-        return float64(a) * float64(b)
+@njit(inline="always", error_model="numpy")
+def _draw(o):
+    if o.mode == K.STOCHASTIC:
+        return K.splitmix63(o.state)
+    return np.int64(0)
 
-    def div(self, a, b):
-        return float64(a) / float64(b)
 
-    def sqrt(self, a):
-        return math.sqrt(a)
+@njit(error_model="numpy")
+def _e_store(o, a):
+    return K.round_scalar(a, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def neg(self, a):
-        return -float64(a)
 
-    def abs(self, a):
-        return abs(float64(a))
+@njit(error_model="numpy")
+def _e_add(o, a, b):
+    return K.add_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def sin(self, a):
-        return math.sin(a)
 
-    def cos(self, a):
-        return math.cos(a)
+@njit(error_model="numpy")
+def _e_sub(o, a, b):
+    return K.add_scalar(a, -b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def tan(self, a):
-        return math.tan(a)
 
-    def exp(self, a):
-        return math.exp(a)
+@njit(error_model="numpy")
+def _e_mul(o, a, b):
+    return K.mul_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def log(self, a):
-        return math.log(a)
 
-    def tanh(self, a):
-        return math.tanh(a)
+@njit(error_model="numpy")
+def _e_div(o, a, b):
+    return K.div_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def atan(self, a):
-        return math.atan(a)
 
-    def atan2(self, a, b):
-        return math.atan2(a, b)
+@njit(error_model="numpy")
+def _e_sqrt(o, a):
+    return K.sqrt_scalar(a, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
-    def pow(self, a, b):
-        return math.pow(a, b)
+
+def _f32(x):
+    return np.float64(np.float32(x))
+
+
+_BINARY = {
+    "add": (lambda a, b: a + b),
+    "sub": (lambda a, b: a - b),
+    "mul": (lambda a, b: a * b),
+    "div": (lambda a, b: a / b),
+}
+
+
+def _kind(o) -> str | None:
+    if not isinstance(o, types.BaseNamedTuple):
+        return None
+    cls = o.instance_class
+    return {EmulatedOps: "e", NativeOps32: "32", NativeOps64: "64"}.get(cls)
+
+
+def _impl_binary(name: str):
+    def ol(o, a, b):
+        kind = _kind(o)
+        if kind == "e":
+            fn = {"add": _e_add, "sub": _e_sub, "mul": _e_mul, "div": _e_div}[name]
+
+            def impl(o, a, b):
+                return fn(o, np.float64(a), np.float64(b))
+
+            return impl
+        if kind == "32":
+            if name == "add":
+                return lambda o, a, b: np.float64(np.float32(a) + np.float32(b))
+            if name == "sub":
+                return lambda o, a, b: np.float64(np.float32(a) - np.float32(b))
+            if name == "mul":
+                return lambda o, a, b: np.float64(np.float32(a) * np.float32(b))
+            return lambda o, a, b: np.float64(np.float32(a) / np.float32(b))
+        if kind == "64":
+            if name == "add":
+                return lambda o, a, b: np.float64(a) + np.float64(b)
+            if name == "sub":
+                return lambda o, a, b: np.float64(a) - np.float64(b)
+            if name == "mul":
+                return lambda o, a, b: np.float64(a) * np.float64(b)
+            return lambda o, a, b: np.float64(a) / np.float64(b)
+        return None
+
+    return ol
+
+
+for _name in _BINARY:
+    for _cls in (types.NamedTuple, types.NamedUniTuple):
+        overload_method(_cls, _name, inline="always")(_impl_binary(_name))
+
+
+def _ol_store(o, a):
+    kind = _kind(o)
+    if kind == "e":
+        return lambda o, a: _e_store(o, np.float64(a))
+    if kind == "32":
+        return lambda o, a: np.float64(np.float32(a))
+    if kind == "64":
+        return lambda o, a: np.float64(a)
+    return None
+
+
+def _ol_sqrt(o, a):
+    kind = _kind(o)
+    if kind == "e":
+        return lambda o, a: _e_sqrt(o, np.float64(a))
+    if kind == "32":
+        return lambda o, a: np.float64(np.sqrt(np.float32(a)))
+    if kind == "64":
+        return lambda o, a: math.sqrt(a)
+    return None
+
+
+def _ol_neg(o, a):
+    if _kind(o) is not None:
+        return lambda o, a: -np.float64(a)
+    return None
+
+
+def _ol_abs(o, a):
+    if _kind(o) is not None:
+        return lambda o, a: abs(np.float64(a))
+    return None
+
+
+def _ol_func(fname: str):
+    fn = getattr(math, fname)
+
+    def ol(o, a):
+        kind = _kind(o)
+        if kind == "64":
+            return lambda o, a: fn(a)
+        if kind is not None:
+            return lambda o, a: o.store(fn(a))
+        return None
+
+    return ol
+
+
+def _ol_atan2(o, a, b):
+    kind = _kind(o)
+    if kind == "64":
+        return lambda o, a, b: math.atan2(a, b)
+    if kind is not None:
+        return lambda o, a, b: o.store(math.atan2(a, b))
+    return None
+
+
+def _ol_pow(o, a, b):
+    kind = _kind(o)
+    if kind == "64":
+        return lambda o, a, b: math.pow(a, b)
+    if kind is not None:
+        return lambda o, a, b: o.store(math.pow(a, b))
+    return None
+
+
+for _cls in (types.NamedTuple, types.NamedUniTuple):
+    overload_method(_cls, "store", inline="always")(_ol_store)
+    overload_method(_cls, "sqrt", inline="always")(_ol_sqrt)
+    overload_method(_cls, "neg", inline="always")(_ol_neg)
+    overload_method(_cls, "abs", inline="always")(_ol_abs)
+    overload_method(_cls, "atan2")(_ol_atan2)
+    overload_method(_cls, "pow")(_ol_pow)
+    for _f in _UNARY:
+        overload_method(_cls, _f)(_ol_func(_f))
+
+
+# ---------------------------------------------------------------- the same methods from Python
+
+
+def _py_methods() -> None:
+    """Python-level methods of the three ops classes (the compiled loops use the overloads)."""
+
+    def e_unary(fname):
+        fn = getattr(math, fname)
+        return lambda self, a: _e_store(self, fn(float(a)))
+
+    EmulatedOps.store = lambda self, a: _e_store(self, float(a))  # type: ignore[method-assign]
+    for nm, fn in (("add", _e_add), ("sub", _e_sub), ("mul", _e_mul), ("div", _e_div)):
+        setattr(EmulatedOps, nm, (lambda f: lambda self, a, b: f(self, float(a), float(b)))(fn))
+    EmulatedOps.sqrt = lambda self, a: _e_sqrt(self, float(a))  # type: ignore[method-assign]
+    for f in _UNARY:
+        setattr(EmulatedOps, f, e_unary(f))
+    EmulatedOps.atan2 = lambda self, a, b: _e_store(self, math.atan2(float(a), float(b)))  # type: ignore[attr-defined]
+    EmulatedOps.pow = lambda self, a, b: _e_store(self, math.pow(float(a), float(b)))  # type: ignore[attr-defined]
+
+    for cls, rnd in ((NativeOps32, _f32), (NativeOps64, float)):
+        cls.store = (lambda r: lambda self, a: r(a))(rnd)  # type: ignore[attr-defined]
+        for nm, op in _BINARY.items():
+            if cls is NativeOps32:
+                setattr(cls, nm, (lambda o: lambda self, a, b: _f32(o(np.float32(a), np.float32(b))))(op))
+            else:
+                setattr(cls, nm, (lambda o: lambda self, a, b: o(float(a), float(b)))(op))
+        cls.sqrt = (  # type: ignore[attr-defined]
+            (lambda self, a: float(np.sqrt(np.float32(a)))) if cls is NativeOps32
+            else (lambda self, a: float(np.sqrt(np.float64(a)))))
+        for f in _UNARY:
+            setattr(cls, f, (lambda fn, r: lambda self, a: r(fn(float(a))))(getattr(math, f), rnd))
+        cls.atan2 = (lambda r: lambda self, a, b: r(math.atan2(float(a), float(b))))(rnd)  # type: ignore[attr-defined]
+        cls.pow = (lambda r: lambda self, a, b: r(math.pow(float(a), float(b))))(rnd)  # type: ignore[attr-defined]
+    for cls in (EmulatedOps, NativeOps32, NativeOps64):
+        cls.neg = lambda self, a: -float(a)  # type: ignore[attr-defined]
+        cls.abs = lambda self, a: abs(float(a))  # type: ignore[attr-defined]
+
+
+_py_methods()
 
 
 def seed_state(rng: Any) -> np.ndarray:
@@ -280,12 +313,15 @@ def emulated_ops(fmt, rounding: str = "nearest", rng: Any = None) -> EmulatedOps
     else:
         state = np.zeros(1, dtype=np.uint64)
     t, emin, emax, sub, sat = fmt.params
-    return EmulatedOps(t, emin, emax, sub, sat, code, state)
+    return EmulatedOps(int(t), int(emin), int(emax), int(sub), int(sat), int(code), state)
 
 
-def native_ops(dtype: Any = np.float32):
+def native_ops(dtype: Any = np.float32) -> NativeOps32 | NativeOps64:
     """Ops doing each operation in native ``float32`` or ``float64`` arithmetic."""
-    dt = np.dtype(dtype)
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype must be float32 or float64, got {dtype!r}") from None
     if dt == np.float32:
         return NativeOps32()
     if dt == np.float64:

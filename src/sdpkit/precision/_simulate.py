@@ -35,71 +35,99 @@ Inputs are sampled in float64 at the times the method needs (``k*T``, and ``k*T 
 for the stages), then rounded. The native float32 path runs the same order in float32
 arithmetic (each operation rounded to float32); with binary32 and ``nearest`` the
 emulation reproduces it bit for bit.
+
+Continuation: every :class:`Simulation` carries ``final_state`` (a
+:class:`PrecisionState`: the step index, the state and multistep history, the position of
+the stochastic-rounding streams); ``simulate_*(..., state=sim.final_state)`` goes on from
+there, and a run split into pieces equals the whole run bit for bit (stochastic rounding
+included: its random bits are keyed by the run and each value's index).
 """
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
-from numba import njit
 
-from .. import integration as integ
-from ..integration import PredictorCorrector, RungeKutta
 from . import _kernels as K
-from ._formats import Format, as_generator, canonical_rounding, get_format, rounding_code
-from ._kernels import sim_linear
+from ._formats import as_generator, canonical_rounding, get_format, rounding_code
+from ._program import (
+    Storage,
+    get_integrator,
+    input_samples,
+    integrators,
+    matrix,
+    operator_integrator,
+    positive,
+    program,
+    sample_index,
+    startup_of,
+    steps,
+)
 
 __all__ = [
     "Integrator",
     "integrators",
     "get_integrator",
     "operator_integrator",
+    "PrecisionState",
     "Simulation",
     "simulate_linear",
     "simulate_native",
     "simulate_model",
+    "input_samples",
 ]
 
+from ..integration import Integrator  # noqa: E402  (re-exported: an integration record)
 
-# ---------------------------------------------------------------- integrators
-
-#: an integration record of :mod:`sdpkit.integration`
-Integrator = integ.Integrator
+_matrix = matrix  # the name other modules of the package use
 
 
-def operator_integrator(lambdas: Sequence[float], name: str | None = None) -> Any:
-    """The method ``x(k+1) = x(k) + T * sum_i lambda_i x'(k-i)`` for the given lambdas."""
-    m = integ.operator(lambdas, name, max_terms=8)
-    if m.order == 0:
-        raise ValueError(
-            f"the lambdas {[float(v) for v in m.beta[1:]]} are not consistent: they must sum to 1 "
-            "(x(k+1) = x(k) + T*sum(lambda_i x'(k-i)))"
-        )
-    return m
+@dataclass(frozen=True, eq=False)
+class PrecisionState:
+    """Where a simulation stopped: give it as ``state=`` to go on from there.
+
+    ``k``: the steps done since t = 0 (the state is ``x(k T)``); ``x_history[q]`` is
+    ``x(k - q)`` (the virtual past before k = 0), ``f_history[q]`` the derivative at
+    ``k - 1 - q``; ``ops_counter``: the position of the stochastic-rounding stream;
+    ``keys``: the run's random keys (storage, samples, operations). The run's settings
+    (``kind``, ``T``, ``method``, ``format``, ``rounding``, ``startup``) are kept so
+    that a continuation is the same simulation.
+    """
+
+    kind: str
+    k: int
+    T: float
+    method: str
+    format: str
+    rounding: str
+    startup: str
+    x_history: np.ndarray
+    f_history: np.ndarray
+    ops_counter: int
+    keys: tuple[int, int, int]
+
+    def __post_init__(self) -> None:
+        for name in ("x_history", "f_history"):
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state ``x(k T)``."""
+        return self.x_history[0]
+
+    @property
+    def t(self) -> float:
+        return self.k * self.T
 
 
-def integrators() -> dict[str, Any]:
-    """The named integration methods: name -> record (the registry of :mod:`sdpkit.integration`)."""
-    return dict(integ.REGISTRY)
-
-
-def get_integrator(spec: Any) -> Any:
-    """A record from itself, a name (any accepted spelling), or a sequence of lambdas."""
-    if isinstance(spec, (list, tuple, np.ndarray)):
-        return operator_integrator(spec)
-    return integ.get(spec)
-
-
-# ---------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Simulation:
-    """A simulated trajectory: ``x[k]`` is the state at ``t[k] = k*T`` (k = 0..n_steps)."""
+    """A simulated trajectory: ``x[j]`` is the state at ``t[j] = (k0 + j) T``
+    (``k0 = 0`` unless continued from a state); ``final_state`` continues it."""
 
     t: np.ndarray
     x: np.ndarray
@@ -108,177 +136,170 @@ class Simulation:
     format: str
     rounding: str
     startup: str
+    final_state: PrecisionState | None = None
 
     @property
     def n_steps(self) -> int:
         return int(self.t.size - 1)
 
 
-# ---------------------------------------------------------------- argument handling
+# ---------------------------------------------------------------- shared set-up
 
 
-def _matrix(name: str, M: Any, rows: int | None = None) -> np.ndarray:
-    try:
-        arr = np.array(M, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a matrix of real numbers") from None
-    if arr.ndim == 1 and name == "B":
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2 or arr.size == 0:
-        raise ValueError(f"{name} must be a non-empty 2-D matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (no NaN or infinity)")
-    if rows is not None and arr.shape[0] != rows:
-        raise ValueError(f"{name} must have {rows} rows (one per state), got {arr.shape[0]}")
-    return arr
+class _Run:
+    """The settings of one run (fresh, or taken from a state), checked."""
+
+    def __init__(self, kind, T, method, fmt_name, rounding, startup, state, defaults):
+        self.T = positive("T", T)
+        if state is not None:
+            if not isinstance(state, PrecisionState):
+                raise ValueError(f"state must be a PrecisionState (a simulation's final_state), got {type(state).__name__}")
+            if state.kind != kind:
+                raise ValueError(f"state comes from a {state.kind} simulation; continue it with simulate_{state.kind}")
+            if self.T != state.T:
+                raise ValueError(f"T = {self.T} differs from the state's T = {state.T}; a continuation keeps the step")
+        given = {"method": method, "format": fmt_name, "rounding": rounding, "startup": startup}
+        vals = {}
+        for key, v in given.items():
+            if v is None:
+                v = getattr(state, key) if state is not None else defaults[key]
+            vals[key] = v
+        self.m = get_integrator(vals["method"])
+        self.su, self.code, self.n_start = startup_of(vals["startup"], self.m)
+        self.format = vals["format"]
+        self.rounding = canonical_rounding(vals["rounding"])
+        if state is not None:
+            mine = {"method": self.m.name, "startup": self.su, "rounding": self.rounding}
+            for key, v in mine.items():
+                if v != getattr(state, key):
+                    raise ValueError(f"{key} = {v!r} differs from the state's {getattr(state, key)!r}")
+        self.state = state
+        self.k0 = state.k if state is not None else 0
+
+    def keys(self, rng: Any, stochastic: bool) -> tuple[int, int, int]:
+        if self.state is not None:
+            if rng is not None:
+                raise ValueError("give rng= or state=, not both (the state carries the run's random streams)")
+            return self.state.keys
+        if stochastic:
+            if rng is None:
+                raise ValueError("stochastic rounding needs rng= (a numpy.random.Generator or an integer seed)")
+            g = as_generator(rng)
+            return tuple(int(v) for v in g.integers(0, 2**63, size=3, dtype=np.int64))  # type: ignore[return-value]
+        if rng is not None:
+            as_generator(rng)
+        return (0, 0, 0)
+
+    def history(self, x0: np.ndarray, prog: tuple, ops: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The loop's history arrays (fresh, or the state's), and the ops stream placed."""
+        R = prog[5].size
+        n = x0.size
+        if self.state is None:
+            Xh = np.zeros((R, n))
+            Xh[0] = x0
+            return Xh, np.zeros((R, n))
+        Xh = np.array(self.state.x_history, dtype=float)
+        F = np.array(self.state.f_history, dtype=float)
+        if Xh.shape != (R, n):
+            raise ValueError(f"the state holds {Xh.shape[1]} states; this system has {n}")
+        if hasattr(ops, "state"):
+            ops.state[0] = np.uint64(self.state.ops_counter)
+        return Xh, F
+
+    def times(self, N: int) -> np.ndarray:
+        return np.arange(self.k0, self.k0 + N + 1, dtype=float) * self.T
+
+    def finish(self, kind, X, Xh, F, counter, keys, fmt_name) -> Simulation:
+        N = X.shape[0] - 1
+        st = PrecisionState(kind, self.k0 + N, self.T, self.m.name, fmt_name, self.rounding, self.su,
+                            Xh, F, int(counter), keys)
+        return Simulation(self.times(N), X, self.T, self.m.name, fmt_name, self.rounding, self.su, st)
 
 
-def _positive(name: str, v: Any) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {v!r}") from None
-    if not (math.isfinite(f) and f > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-    return f
-
-
-def _steps(T: float, n_steps: Any, t_final: Any) -> int:
-    if n_steps is None and t_final is None:
-        raise ValueError("give n_steps or t_final")
-    if n_steps is not None:
-        if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or int(n_steps) < 1:
-            raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
-        return int(n_steps)
-    tf = _positive("t_final", t_final)
-    n = int(round(tf / T))
-    if n < 1:
-        raise ValueError(f"t_final = {tf} is shorter than one step T = {T}")
-    return n
-
-
-def input_samples(u: Any, times: np.ndarray, m: int) -> np.ndarray:
-    """Input values at ``times`` as an array (len(times), m), in float64.
-
-    ``u``: a number (a constant, i.e. a step applied at t = 0), a sequence of m numbers,
-    or a callable ``u(t)`` returning a number or m numbers (called with the array of
-    times first, then point by point if that fails).
-    """
-    N = times.size
-    if callable(u):
-        out = None
-        try:
-            v = np.asarray(u(times), dtype=float)
-            if v.shape == (N,) and m == 1:
-                out = v.reshape(N, 1)
-            elif v.shape == (N, m):
-                out = v
-        except Exception:
-            out = None
-        if out is None:
-            try:
-                vals = [np.asarray(u(float(t)), dtype=float).reshape(-1) for t in times]
-            except Exception as exc:
-                raise ValueError(f"the input function u(t) failed: {exc}") from None
-            if any(v.size != m for v in vals):
-                raise ValueError(f"the input function u(t) must return {m} value(s) (B has {m} columns)")
-            out = np.array(vals).reshape(N, m)
+def _inputs(u, run: _Run, N, cs, m_in, store: Storage):
+    tk = run.times(N)
+    U = store.samples(input_samples(u, tk, m_in), sample_index(run.k0, N, m_in), 0)
+    if cs:
+        Uc = np.stack([store.samples(input_samples(u, tk + c * run.T, m_in),
+                                     sample_index(run.k0, N, m_in, len(cs), i), 1) for i, c in enumerate(cs)])
     else:
-        try:
-            v = np.asarray(u, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ValueError("u must be a number, a sequence of numbers or a callable u(t)") from None
-        if v.size != m:
-            raise ValueError(f"u must have {m} value(s) (B has {m} columns), got {v.size}")
-        out = np.broadcast_to(v, (N, m)).copy()
-    if not np.all(np.isfinite(out)):
-        raise ValueError("the input u has non-finite values")
-    return np.ascontiguousarray(out)
+        Uc = np.zeros((1, tk.size, m_in))
+    return tk, np.ascontiguousarray(U), np.ascontiguousarray(Uc)
 
 
-def _program(m: Any, T: float, rnd: Callable[[np.ndarray], np.ndarray], tol: float):
-    """The method as the arrays of the compiled loops, coefficients rounded by ``rnd``.
-
-    Returns ``(prog, aT, w, sc, cs)``: see :func:`sdpkit.precision._kernels.sim_linear`;
-    ``cs`` are the stage offsets (other than 0 and 1) at which the input is sampled.
-    """
-    def arr(v):
-        return np.array([float(x) for x in v], dtype=float)
-
-    z1, z2 = np.zeros(1), np.zeros(2)
-    if isinstance(m, RungeKutta):
-        kind, pa, pc, ca, cc = 3, z1, z1, z1, z2
-        tab = m
-    else:
-        tab = integ.REGISTRY["rk4"]  # the start-up's
-        if isinstance(m, PredictorCorrector):
-            p, c = m.predictor, m.corrector
-            kind, pa, pc, ca, cc = 1, arr(p.alpha), T * arr(p.beta[1:]), arr(c.alpha), T * arr(c.beta)
-        elif m.implicit:
-            kind, pa, pc, ca, cc = 2, z1, z1, arr(m.alpha), T * arr(m.beta)
-        else:
-            kind, pa, pc, ca, cc = 0, arr(m.alpha), T * arr(m.beta[1:]), z1, z2
-    R = max(pa.size, pc.size, ca.size, cc.size) + 1
-    vT = -T * np.arange(1, R + 1, dtype=float)
-    s = tab.stages
-    aT = np.zeros((s, s))
-    for i, row in enumerate(tab.a):
-        for j, v in enumerate(row):
-            aT[i, j] = T * float(v)
-    g, w = tab.weights
-    gT = T * g.numerator / g.denominator
-    cs = sorted({float(c) for c in tab.c if c not in (0, 1)})
-    sc = np.array([-1 if c == 0 else (-2 if c == 1 else cs.index(float(c))) for c in tab.c], dtype=np.int64)
-
-    def r(a):
-        return np.ascontiguousarray(rnd(np.asarray(a, dtype=float)))
-
-    prog = (int(kind), r(pa), r(pc), r(ca), r(cc), r(vT), float(r(np.array([gT]))[0]),
-            float(r(np.array([T]))[0]), float(tol))
-    return prog, r(aT), np.array(w, dtype=float), sc, cs
+def _x0(x0: Any, n: int, state) -> np.ndarray:
+    if state is not None:
+        if x0 is not None:
+            raise ValueError("give x0= or state=, not both (the state holds the initial state)")
+        return np.array(state.x, dtype=float)
+    if x0 is None:
+        return np.zeros(n)
+    try:
+        v = np.array(x0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"x0 must be {n} finite numbers (one per state)") from None
+    if v.size != n or not np.all(np.isfinite(v)):
+        raise ValueError(f"x0 must be {n} finite numbers (one per state)")
+    return v
 
 
-def _start(startup: Any, m: Any) -> tuple[str, int, int]:
-    """``(name, code, n_start)`` of the start-up for method ``m``."""
-    su = integ.resolve_startup(startup)
-    code = integ.STARTUPS[su]
-    n_start = m.startup_steps if su in ("rk4", "euler") else 0
-    return su, code, n_start
+def _converged(bad: int, run: _Run) -> None:
+    if bad >= 0:
+        raise ValueError(f"{run.m.name}: the implicit step did not converge at step {run.k0 + bad} (T too large for "
+                         "the fixed-point iteration: T |beta_0| times the largest |eigenvalue| must be below 1)")
 
 
-def _prepare(A, B, u, T, n_steps, t_final, x0, method, startup):
-    A = _matrix("A", A)
+def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, rng, startup, state, arith):
+    """The shared body of simulate_linear / simulate_native; ``arith(run) -> (ops, store, t, name)``."""
+    from ._loop import loops
+
+    A = matrix("A", A)
     n = A.shape[0]
     if A.shape != (n, n):
         raise ValueError(f"A must be square, got shape {A.shape}")
-    B = _matrix("B", B, rows=n)
-    T = _positive("T", T)
-    N = _steps(T, n_steps, t_final)
-    m = get_integrator(method)
-    su, code, n_start = _start(startup, m)
-    if x0 is None:
-        x0 = np.zeros(n)
-    else:
-        x0 = np.array(x0, dtype=float).reshape(-1)
-        if x0.size != n or not np.all(np.isfinite(x0)):
-            raise ValueError(f"x0 must be {n} finite numbers (one per state)")
-    tk = np.arange(N + 1) * T
-    U = input_samples(u, tk, B.shape[1])
-    return A, B, U, x0, m, su, code, n_start, N, tk, T
+    B = matrix("B", B, rows=n)
+    run = _Run(kind, T, method, fmt_name, rounding, startup, state,
+               {"method": "ab2", "format": fmt_name or "binary32", "rounding": "nearest", "startup": "rk4"})
+    N = steps(run.T, n_steps, t_final, n)
+    x0v = _x0(x0, n, state)
+    ops, store, t_bits, name, keys = arith(run)
+    prog, aT, w, sc, cs = program(run.m, run.T, store, 4.0 * 2.0 ** -t_bits)
+    As, Bs = store.coef(A), store.coef(B)
+    x0s = store.coef(x0v)
+    tk, U, Uc = _inputs(u, run, N, cs, B.shape[1], store)
+    Xh, F = run.history(x0s if state is None else x0v, prog, ops)
+    X = np.empty((N + 1, n))
+    tc = np.zeros((1, tk.size))
+    bad = loops().sim((As, Bs), ops, U, Uc, tk, tc, prog, aT, w, sc, run.n_start, run.code, run.k0, N, Xh, F, X)
+    _converged(bad, run)
+    counter = int(ops.state[0]) if hasattr(ops, "state") else 0
+    return run.finish(kind, X, Xh, F, counter, keys, name)
 
 
-def _stage_inputs(u: Any, tk: np.ndarray, T: float, cs: list, m_in: int) -> np.ndarray:
-    if not cs:
-        return np.zeros((1, tk.size, m_in))
-    return np.ascontiguousarray(np.stack([input_samples(u, tk + c * T, m_in) for c in cs]))
+def _emulated(run: _Run, rng: Any):
+    from ._ops import EmulatedOps
+
+    fmt = get_format(run.format)
+    code = rounding_code(run.rounding)
+    if run.state is not None and fmt.name != run.state.format:
+        raise ValueError(f"format = {fmt.name!r} differs from the state's {run.state.format!r}")
+    keys = run.keys(rng, code == K.STOCHASTIC)
+    t, emin, emax, sub, sat = fmt.params
+    ops = EmulatedOps(int(t), int(emin), int(emax), int(sub), int(sat), int(code),
+                      np.array([keys[2]], dtype=np.uint64))
+    return ops, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
 
 
-def _run_linear(A, B, U, Uc, x0, program, fp, state, n_start, code, N, X, m):
-    prog, aT, w, sc, _cs = program
-    bad = sim_linear(A, B, U, Uc, x0, prog, aT, w, sc, fp, state, n_start, code, N, X)
-    if bad >= 0:
-        raise ValueError(f"{m.name}: the implicit step did not converge at step {bad} (T too large for the "
-                         "fixed-point iteration: T |beta_0| times the largest |eigenvalue| must be below 1)")
+def _native(run: _Run, dt: np.dtype):
+    from ._ops import NativeOps32, NativeOps64
+
+    name = f"native-{dt.name}"
+    if run.state is not None and name != run.state.format:
+        raise ValueError(f"dtype {dt.name} differs from the state's {run.state.format!r}")
+    run.keys(None, False)
+    ops = NativeOps32() if dt == np.dtype(np.float32) else NativeOps64()
+    t_bits = 24 if dt == np.dtype(np.float32) else 53
+    return ops, Storage(None, 0, (0, 0), dtype=dt), t_bits, name, (0, 0, 0)
 
 
 # ---------------------------------------------------------------- public functions
@@ -292,44 +313,27 @@ def simulate_linear(
     n_steps: int | None = None,
     *,
     t_final: float | None = None,
-    method: Any = "ab2",
-    format: Any = "binary32",
-    rounding: str = "nearest",
+    method: Any = None,
+    format: Any = None,
+    rounding: str | None = None,
     rng: Any = None,
     x0: Any = None,
-    startup: str = "rk4",
+    startup: str | None = None,
+    state: PrecisionState | None = None,
 ) -> Simulation:
     """Simulate ``x' = A x + B u`` with every operation rounded to ``format``.
 
     ``u``: the input (see :func:`input_samples`; a number is a step of that size at
     t = 0). ``T``: the step in seconds; ``n_steps`` or ``t_final`` (then
-    ``round(t_final / T)`` steps). ``method``: any name of :mod:`sdpkit.integration`, a
-    record or a list of lambdas. ``rng``: Generator or seed, needed for
-    ``rounding="stochastic"``. See the module docstring for the operation order.
+    ``round(t_final / T)`` steps). ``method`` (default ``"ab2"``): any name of
+    :mod:`sdpkit.integration`, a record or a list of lambdas; ``format`` (default
+    ``"binary32"``), ``rounding`` (default ``"nearest"``), ``startup`` (default
+    ``"rk4"``). ``rng``: Generator or seed, needed for ``rounding="stochastic"``.
+    ``state``: a previous run's ``final_state`` to continue (then no ``x0``/``rng``; the
+    settings default to the state's). See the module docstring for the operation order.
     """
-    fmt: Format = get_format(format)
-    code_r = rounding_code(rounding)
-    A, B, U, x0, m, su, code, n_start, N, tk, T = _prepare(A, B, u, T, n_steps, t_final, x0, method, startup)
-    g = None
-    if code_r == K.STOCHASTIC:
-        if rng is None:
-            raise ValueError("stochastic rounding needs rng= (a numpy.random.Generator or an integer seed)")
-        g = as_generator(rng)
-        state = np.array([g.integers(0, 2**63, dtype=np.int64)], dtype=np.uint64)
-    else:
-        if rng is not None:
-            as_generator(rng)
-        state = np.zeros(1, dtype=np.uint64)
-
-    def r(a):
-        return np.ascontiguousarray(fmt.round(np.asarray(a, dtype=float), rounding, rng=g))
-
-    program = _program(m, T, r, 4.0 * 2.0 ** -fmt.params[0])
-    Uc = _stage_inputs(u, tk, T, program[4], B.shape[1])
-    fp = (*fmt.params, code_r)
-    X = np.empty((N + 1, A.shape[0]))
-    _run_linear(r(A), r(B), r(U), r(Uc), r(x0), program, fp, state, n_start, code, N, X, m)
-    return Simulation(tk, X, float(T), m.name, fmt.name, canonical_rounding(rounding), su)
+    return _linear("linear", A, B, u, T, n_steps, t_final, x0, method, format, rounding, rng, startup, state,
+                   lambda run: _emulated(run, rng))
 
 
 def simulate_native(
@@ -340,35 +344,30 @@ def simulate_native(
     n_steps: int | None = None,
     *,
     t_final: float | None = None,
-    method: Any = "ab2",
+    method: Any = None,
     dtype: Any = np.float32,
     x0: Any = None,
-    startup: str = "rk4",
+    startup: str | None = None,
+    state: PrecisionState | None = None,
 ) -> Simulation:
     """The same simulation as :func:`simulate_linear` in native ``float32`` (or
     ``float64``) arithmetic: every stored value and every operation rounded to the dtype
-    by the hardware."""
-    dt = np.dtype(dtype)
+    by the hardware. ``state`` continues a previous native run."""
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        raise ValueError(f"dtype must be float32 or float64, got {dtype!r}") from None
     if dt not in (np.dtype(np.float32), np.dtype(np.float64)):
         raise ValueError(f"dtype must be float32 or float64, got {dtype!r}")
-    A, B, U, x0, m, su, code, n_start, N, tk, T = _prepare(A, B, u, T, n_steps, t_final, x0, method, startup)
-
-    def r(a):
-        return np.ascontiguousarray(np.asarray(a, dtype=float).astype(dt).astype(np.float64))
-
-    t_bits = 24 if dt == np.dtype(np.float32) else 53
-    program = _program(m, T, r, 4.0 * 2.0 ** -t_bits)
-    Uc = _stage_inputs(u, tk, T, program[4], B.shape[1])
-    fp = (0, 0, 0, 0, 0, K.NATIVE32 if t_bits == 24 else K.NATIVE64)
-    X = np.empty((N + 1, A.shape[0]))
-    _run_linear(r(A), r(B), r(U), r(Uc), r(x0), program, fp, np.zeros(1, dtype=np.uint64), n_start, code, N, X, m)
-    return Simulation(tk, X, float(T), m.name, f"native-{dt.name}", "nearest", su)
+    return _linear("native", A, B, u, T, n_steps, t_final, x0, method, f"native-{dt.name}", "nearest", None,
+                   startup, state, lambda run: _native(run, dt))
 
 
 _JITTED: dict[Any, Any] = {}
 
 
 def _jit_model(f: Callable) -> Any:
+    from numba import njit
     from numba.core.registry import CPUDispatcher
 
     if isinstance(f, CPUDispatcher):
@@ -376,7 +375,7 @@ def _jit_model(f: Callable) -> Any:
     if not callable(f):
         raise ValueError("f must be a function f(x, u, t, ops) returning the derivatives")
     if f not in _JITTED:
-        _JITTED[f] = njit(f)
+        _JITTED[f] = njit(error_model="numpy")(f)
     return _JITTED[f]
 
 
@@ -388,62 +387,66 @@ def simulate_model(
     n_steps: int | None = None,
     *,
     t_final: float | None = None,
-    method: Any = "ab2",
-    format: Any = "binary32",
-    rounding: str = "nearest",
+    method: Any = None,
+    format: Any = None,
+    rounding: str | None = None,
     rng: Any = None,
     n_inputs: int | None = None,
-    startup: str = "rk4",
+    startup: str | None = None,
+    state: PrecisionState | None = None,
 ) -> Simulation:
     """Simulate a nonlinear model ``x' = f(x, u, t, ops)`` in emulated arithmetic.
 
     ``f`` is compiled with numba and must do its arithmetic through ``ops`` (see
     :mod:`sdpkit.precision._ops`); the integrator's own operations go through the same
-    ops, in the order of the module docstring. ``format`` may also be
-    ``"native-float32"`` or ``"native-float64"`` for hardware arithmetic. ``u`` as for
-    :func:`simulate_linear` (``n_inputs`` its length, default from ``u``). The state,
-    the inputs and the times ``k*T`` (``k*T + T/2``) passed to ``f`` are rounded.
+    ops, in the order of the module docstring (one loop with :func:`simulate_linear`).
+    ``format`` may also be ``"native-float32"`` or ``"native-float64"`` for hardware
+    arithmetic. ``u`` as for :func:`simulate_linear` (``n_inputs`` its length, default
+    from ``u``). The state, the inputs and the times ``k*T`` (``k*T + T/2``) passed to
+    ``f`` are rounded. ``state``: a previous run's ``final_state`` (then ``x0=None``).
     """
-    from ._model_loop import sim_model
-    from ._ops import emulated_ops, native_ops
+    from ._loop import loops, model_loop
 
-    T = _positive("T", T)
-    N = _steps(T, n_steps, t_final)
-    meth = get_integrator(method)
-    su, code, n_start = _start(startup, meth)
-    try:
-        x0 = np.array(x0, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError("x0 must be a sequence of numbers (the initial state)") from None
-    if x0.size == 0 or not np.all(np.isfinite(x0)):
-        raise ValueError("x0 must be a non-empty sequence of finite numbers")
+    run = _Run("model", T, method, format, rounding, startup, state,
+               {"method": "ab2", "format": "binary32", "rounding": "nearest", "startup": "rk4"})
+    if state is None:
+        try:
+            x0v = np.array(x0, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError("x0 must be a sequence of numbers (the initial state)") from None
+        if x0v.size == 0 or not np.all(np.isfinite(x0v)):
+            raise ValueError("x0 must be a non-empty sequence of finite numbers")
+    else:
+        x0v = _x0(x0, state.x.size, state)
+    N = steps(run.T, n_steps, t_final, x0v.size)
     if n_inputs is None:
         n_inputs = 1 if callable(u) else int(np.asarray(u, dtype=float).size)
-    m = max(int(n_inputs), 1)
-    tk = np.arange(N + 1) * T
-    U = input_samples(u, tk, m)
-    if isinstance(format, str) and format.startswith("native-"):
-        ops = native_ops(format[len("native-"):])
-        fname, rname = format, "nearest"
-        t_bits = 24 if format == "native-float32" else 53
+    m_in = max(int(n_inputs), 1)
+    fmt_spec = run.format
+    if isinstance(fmt_spec, str) and fmt_spec.strip().lower().startswith("native-"):
+        dt = np.dtype(fmt_spec.strip().lower()[len("native-"):])
+        if dt not in (np.dtype(np.float32), np.dtype(np.float64)):
+            raise ValueError(f"format {fmt_spec!r}: the native formats are native-float32 and native-float64")
+        ops, store, t_bits, fname, keys = _native(run, dt)
+        run.rounding = "nearest"
     else:
-        fmt = get_format(format)
-        g = as_generator(rng) if rng is not None else None
-        ops = emulated_ops(fmt, rounding, g)
-        fname, rname = fmt.name, canonical_rounding(rounding)
-        t_bits = fmt.params[0]
-
-    def r(a):
-        return np.ascontiguousarray(_store(ops, np.asarray(a, dtype=float)))
-
-    program = _program(meth, T, r, 4.0 * 2.0 ** -t_bits)
-    prog, aT, w, sc, cs = program
-    Uc = _stage_inputs(u, tk, T, cs, m)
-    tc = np.stack([tk + c * T for c in cs]) if cs else np.zeros((1, tk.size))
-    X = np.empty((N + 1, x0.size))
-    fj = _jit_model(f)
+        ops, store, t_bits, fname, keys = _emulated(run, rng)
+    prog, aT, w, sc, cs = program(run.m, run.T, store, 4.0 * 2.0 ** -t_bits)
+    x0s = store.coef(x0v)
+    tk, U, Uc = _inputs(u, run, N, cs, m_in, store)
+    tks = store.samples(tk, np.arange(run.k0, run.k0 + N + 1), 2)
+    if cs:
+        tc = np.stack([store.samples(tk + c * run.T, (np.arange(run.k0, run.k0 + N + 1)) * len(cs) + i, 3)
+                       for i, c in enumerate(cs)])
+    else:
+        tc = np.zeros((1, tk.size))
+    Xh, F = run.history(x0s if state is None else x0v, prog, ops)
+    X = np.empty((N + 1, x0v.size))
+    loops()  # the shared helpers
+    sim = model_loop(_jit_model(f))
     try:
-        bad = sim_model(fj, ops, r(U), r(Uc), r(tk), r(tc), r(x0), prog, aT, w, sc, n_start, code, N, X)
+        bad = sim(np.zeros(1), ops, U, Uc, tks, np.ascontiguousarray(tc), prog, aT, w, sc, run.n_start, run.code,
+                  run.k0, N, Xh, F, X)
     except Exception as exc:  # numba typing errors of the user's function
         if type(exc).__module__.startswith("numba"):
             raise ValueError(
@@ -452,20 +455,6 @@ def simulate_model(
                 f"{str(exc).splitlines()[0] if str(exc) else ''})"
             ) from None
         raise
-    if bad >= 0:
-        raise ValueError(f"{meth.name}: the implicit step did not converge at step {bad} (T too large for the "
-                         "fixed-point iteration)")
-    return Simulation(tk, X, float(T), meth.name, fname, rname, su)
-
-
-@njit(error_model="numpy")
-def _store_all(ops, a, out):
-    for i in range(a.size):
-        out[i] = ops.store(a[i])
-
-
-def _store(ops, a: np.ndarray) -> np.ndarray:
-    flat = np.ascontiguousarray(a, dtype=np.float64).ravel()
-    out = np.empty_like(flat)
-    _store_all(ops, flat, out)
-    return out.reshape(a.shape)
+    _converged(bad, run)
+    counter = int(ops.state[0]) if hasattr(ops, "state") else 0
+    return run.finish("model", X, Xh, F, counter, keys, fname)

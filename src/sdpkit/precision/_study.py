@@ -28,10 +28,12 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..reference import uniform_states as step_states
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
-from ._reference import step_states
-from ._simulate import _matrix, get_integrator, simulate_linear
+from ._program import get_integrator
+from ._program import matrix as _matrix
+from ._simulate import simulate_linear
 
 __all__ = [
     "error_measure",
