@@ -104,9 +104,11 @@ def rounding_bench(n, skip_slow):
                 paths.append((name, tt, mismatches(y, ref), y))
         # re-check a sample of disagreements with MPFR: who is right?
         verdict = {}
-        if t != 11:
+        try:
             import gmpy2
-
+        except ImportError:  # the MPFR re-check is optional
+            gmpy2 = None
+        if t != 11 and gmpy2 is not None:
             ctx = gmpy2.context(precision=t, emax=emax + 1, emin=emin - t + 2, subnormalize=True,
                                 round=gmpy2.RoundToNearest)
             for name, tt, bad, y in paths:
@@ -141,7 +143,15 @@ def main():
     ap.add_argument("--n", type=int, default=10_000_000, help="values to round")
     ap.add_argument("--steps", type=int, default=1_000_000, help="AB-2 steps")
     ap.add_argument("--skip-slow", action="store_true", help="skip pychop's default (dask) front end")
+    ap.add_argument("--only", choices=("round", "sim"), help="run only the rounding or only the simulation part")
     a = ap.parse_args()
+    if a.only != "sim":
+        rounding_part(a)
+    if a.only != "round":
+        simulation_part(a)
+
+
+def rounding_part(a):
     import pychop
 
     print(f"pychop {pychop.__version__}, numpy {np.__version__}, cores {os.cpu_count()}")
@@ -165,6 +175,9 @@ def main():
             tt, name = min((tt, name) for name, tt, bad, _ in paths)
             print(f"  => no pychop path was correct on these values; sdpkit is {tt / t_sdp:.1f}x faster "
                   f"than its fastest ({name})")
+
+
+def simulation_part(a):
     print(f"\n2. AB-2, 3 states (eq. 2-14), {a.steps:,} steps")
     rows = simulation_bench(a.steps)
     t_nat = rows[0][1]

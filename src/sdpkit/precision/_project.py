@@ -96,7 +96,7 @@ def study_from_table(table: Mapping[str, Any], ctx) -> WordLengthStudy:
             v = table[k]
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ctx.error(f"wordlength.{k}", f"must be an integer, got {v!r}")
-            kw[k] = v
+            kw["rng" if k == "seed" else k] = v
     if "T" in table:
         if not isinstance(table["T"], list):
             raise ctx.error("wordlength.T", "must be a list of steps in seconds")

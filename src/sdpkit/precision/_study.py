@@ -270,18 +270,20 @@ def wordlength_study(
     roundings: Sequence[str] = ("nearest", "zero"),
     methods: Sequence[Any] = ("euler", "ab2"),
     claim: Mapping[str, Any] | None | bool = True,
-    seed: int = 0,
+    rng: Any = 0,
     state_names: Sequence[str] | None = None,
     startup: str = "rk4",
     progress: Callable[[str, int], Callable[[], None]] | None = None,
+    seed: Any = None,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
     ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced). Every
     combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
-    or None/False. ``seed`` drives stochastic rounding (each configuration and step gets
-    its own stream). ``progress(description, total)`` returns a callable run once per
+    or None/False. ``rng`` (an integer seed or a Generator) drives stochastic rounding
+    (each configuration and step gets its own stream, from the seed and its indices);
+    ``seed=`` is its former name (deprecated). ``progress(description, total)`` returns a callable run once per
     simulation.
     """
     A = _matrix("A", A)
@@ -295,8 +297,18 @@ def wordlength_study(
     t_final = float(t_final)
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if seed is not None:
+        import warnings
+
+        warnings.warn("wordlength_study(seed=) is now rng= (a seed or a numpy Generator)", DeprecationWarning,
+                      stacklevel=2)
+        rng = seed
+    if isinstance(rng, np.random.Generator):
+        seed = int(rng.integers(0, 2**63))
+    elif isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
+        raise ValueError(f"rng must be a non-negative integer seed or a numpy Generator, got {rng!r}")
+    else:
+        seed = int(rng)
     hs = _steps_grid(T, T_min, T_max, n_T, t_final)
     fmts = [get_format(f) for f in formats]
     rnds = [canonical_rounding(r) for r in roundings]
@@ -336,8 +348,8 @@ def wordlength_study(
 
     def run(m, f, r, T: float, stream: Sequence[int]) -> np.ndarray:
         N = max(1, int(round(t_final / T)))
-        rng = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
-        sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=rng, startup=startup)
+        g = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
+        sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=g, startup=startup)
         return error_measure(sim.x, ref(T, N), ranges)
 
     curves: list[Curve] = []
