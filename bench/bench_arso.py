@@ -17,8 +17,14 @@ difference ([1, 0, ...]):
 Ratios are ARSO / CMA-ES (above 1: CMA-ES needs fewer). Seconds are wall time of the
 searches alone (the objective is compiled before timing); all runs share this machine.
 """
+# run_all: quick --terms 2 --seeds 1 --max-trials 5000 --max-evals 5000
+# run_all: full
+# run_all: timeout 3600
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import os
@@ -107,6 +113,9 @@ def main(argv=None) -> int:
         if r.size:
             print(f"median ratio ARSO/CMA-ES, {label}: evaluations {np.median(r):.1f}, time {np.nanmedian(t):.1f} "
                   f"({r.size} cases)")
+            result(f"arso.vs_cmaes_{key}", float(np.median(r)), peer=f"CMA-ES (cma), {label}",
+                   target="informative", unit="evaluations ARSO / CMA-ES (above 1: CMA-ES needs fewer)",
+                   time_ratio=float(np.nanmedian(t)), cases=int(r.size))
     return 0
 
 

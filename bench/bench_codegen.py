@@ -18,8 +18,13 @@ Timings on a shared machine vary: each is the best of --repeat runs.
 
 Run: python bench/bench_codegen.py [--n 1000000] [--repeat 5] [--skip-rt]
 """
+# run_all: quick --n 200000 --repeat 3 --frames 50000
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import ctypes
@@ -86,7 +91,7 @@ void lf_run(long N, const double *u, double *y)
     return lib
 
 
-def ns_per_step(label, m, n, repeat):
+def ns_per_step(label, m, n, repeat, key):
     rng = np.random.default_rng(1)
     u = rng.standard_normal(n)
     ref = m.simulate(u).y
@@ -128,9 +133,12 @@ def ns_per_step(label, m, n, repeat):
     for arith, t in gen.items():
         print(f"  ratio generated {arith} / fastest of (simulate, lfilter loop) = {t / fastest_peer:.2f}"
               f"  (target <= 1.5: {'met' if t / fastest_peer <= 1.5 else 'NOT met'})")
+        result(f"codegen.{key}.{arith}_ns_per_step", t / fastest_peer,
+               peer="fastest of simulate (per sample) and an lfilter-coefficient C loop", target="<= 1.5",
+               unit="time ratio generated/peer", ns_per_step=t, simulate_ns=rows[0][1], lfilter_loop_ns=rows[1][1])
 
 
-def frame_rates(skip):
+def frame_rates(skip, frames=200_000):
     if skip:
         return
     from sdpkit.nonlinear import load_model
@@ -143,12 +151,15 @@ def frame_rates(skip):
         ("nonlinear aircraft (AB-2, T = 0.5 s)", load_model("examples/aircraft_model.toml"), {"T": 0.5, "method": "ab2"}),
         ("short-period (AB-2, T = 2 ms)", sd.discretize(sp, 0.002, "ab2"), {}),
     ]
-    for label, model, opts in cases:
-        c = realtime.calibrate(model, frames=200_000, **opts)
+    for (label, model, opts), key in zip(cases, ("autopilot", "aircraft_ab2", "short_period_ab2")):
+        c = realtime.calibrate(model, frames=frames, **opts)
         s = c.stats
         print(f"  {label:40s} {c.rate_hz:12.6g} Hz  (compute p99.9 {max(s['compute_p999_us'], s['cold_compute_p999_us']):.3f} us, "
               f"lateness p99.9 {s['lateness_p999_us']:.1f} us, SCHED_FIFO {'yes' if c.sched_fifo else 'no'}, "
               f"check run: {c.check['overruns']} overruns in {c.check['frames']} frames)")
+        result(f"codegen.rate.{key}", c.rate_hz, peer="highest sustainable frame rate, Hz (calibrate, margin 1.0)",
+               target="reported", unit="Hz", compute_p999_us=max(s['compute_p999_us'], s['cold_compute_p999_us']),
+               lateness_p999_us=s['lateness_p999_us'], sched_fifo=bool(c.sched_fifo), overruns=c.check['overruns'])
         print(f"  {'':40s} compute-only bound 1/(2 x p99.9 compute): {1 / (2 * s['compute_p999_us'] * 1e-6):.4g} Hz")
 
 
@@ -157,12 +168,13 @@ def main():
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--skip-rt", action="store_true")
+    ap.add_argument("--frames", type=int, default=200_000, help="frames of each calibration run")
     a = ap.parse_args()
     print(f"sdpkit {sd.__version__}, {platform.processor() or platform.machine()}, compiler {codegen.find_compiler()}, "
           f"flags {' '.join(codegen.CFLAGS)}")
-    ns_per_step("autopilot", sd.discretize(AUTOPILOT, 0.05, "tustin"), a.n, a.repeat)
-    ns_per_step("20th-order system", sd.discretize(order20(), 0.01, "tustin"), a.n, a.repeat)
-    frame_rates(a.skip_rt)
+    ns_per_step("autopilot", sd.discretize(AUTOPILOT, 0.05, "tustin"), a.n, a.repeat, "autopilot")
+    ns_per_step("20th-order system", sd.discretize(order20(), 0.01, "tustin"), a.n, a.repeat, "order20")
+    frame_rates(a.skip_rt, a.frames)
 
 
 if __name__ == "__main__":

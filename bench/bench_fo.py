@@ -27,8 +27,13 @@ default grid (20 points, 0.035..0.7 of the Nyquist frequency), the steady-state 
 Each configuration runs ``--repeat`` times; the best time is reported. BLAS runs on one
 thread throughout (as inside :func:`fo`).
 """
+# run_all: quick --repeat 1 --starts 4
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import math
@@ -195,6 +200,8 @@ def bench_autopilot(n_starts: int, repeat: int) -> None:
           f"  ({nrun} local runs + polish)")
     print(f"{'scipy L-BFGS-B 2-point FD, same starts':40s} {t_fos:9.3f} {E_fos:16.10e} {nf_fos:12d}"
           f"  ({nrun} local runs)")
+    result("fo.vs_scipy_fd", t_fos / t_fo, peer="scipy L-BFGS-B, 2-point FD gradients, same starts", target=">= 10",
+           unit="speed-up", sdpkit_s=t_fo, peer_s=t_fos, cost_ratio=res.cost / E_fos)
     print(f"  ratio: {t_fos / t_fo:.1f}x faster; E(fo) / E(scipy FD) = {res.cost / E_fos:.6f} "
           f"({'equal or lower' if res.cost <= E_fos else 'HIGHER'})")
     print(f"{'sdpkit fo, optimizer=lbfgsb (previous)':40s} {t_old:9.3f} {res_old.cost:16.10e} "

@@ -15,8 +15,13 @@ child (user + system, from ``resource.getrusage``): on a shared machine the wall
 includes waiting for a core, the CPU time does not. Run: ``python bench/bench_latency.py``
 (``--quick`` skips the wordlength and run cases).
 """
+# run_all: quick --quick --repeat 3
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import os
@@ -87,6 +92,13 @@ def main() -> None:
             w, c = median_of(run, 1, cold, warmup=False)
             rows.append(("sdp run autopilot.toml, again (cache filled)", w, c, ""))
 
+    result("latency.import_over_numpy", sd_wall - np_wall, peer="import numpy (seconds beyond it)", target="<= 0.3",
+           unit="seconds", cpu_s=sd_cpu - np_cpu)
+    for name, w, _c, _note in rows:
+        for key, label, tgt in (("discretize", "sdp discretize", "< 0.6"), ("wordlength", "sdp wordlength", "< 2.5"),
+                                ("first_run", "first (empty numba cache)", "< 12")):
+            if label in name:
+                result(f"latency.{key}", w, peer="target in seconds (wall)", target=tgt, unit="seconds", cpu_s=_c)
     width = max(len(r[0]) for r in rows)
     print(f"{'case':<{width}}  {'wall s':>8}  {'cpu s':>8}  note")
     for name, w, c, note in rows:

@@ -13,8 +13,13 @@
 
 Run: python bench/bench_precision.py [--n 10000000] [--steps 1000000] [--skip-slow]
 """
+# run_all: quick --n 1000000 --steps 200000 --skip-slow
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import os
@@ -161,6 +166,8 @@ def main():
         if correct:
             tt, name = min(correct)
             print(f"  => sdpkit is {tt / t_sdp:.1f}x faster than pychop's fastest correct path ({name})")
+            result(f"precision.round_{label.split()[0].lower()}", tt / t_sdp, peer=f"pychop, fastest correct path ({name})",
+                   target=">= 1", unit="speed-up", n=n)
         else:
             tt, name = min((tt, name) for name, tt, bad, _ in paths)
             print(f"  => no pychop path was correct on these values; sdpkit is {tt / t_sdp:.1f}x faster "
@@ -172,6 +179,9 @@ def main():
     for name, tt, same in rows:
         extra = "" if same is None else ("  (bit-identical to native float32)" if same else "  (DIFFERS from native)")
         print(f"  {name:36s} {tt:9.3f} {tt / a.steps * 1e9:9.1f} {tt / t_nat:8.1f}x{extra}")
+        if name == "emulated binary32 / nearest":
+            result("precision.emulated_ab2_slowdown", tt / t_nat, peer="native float32 AB-2 loop", target="<= 10",
+                   unit="time ratio emulated/native", ns_per_step=tt / a.steps * 1e9, steps=a.steps)
 
 
 if __name__ == "__main__":

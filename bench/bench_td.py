@@ -11,8 +11,13 @@ form (eqs. 1-16, 1-17) as a general nonlinear program (analytic constraint Jacob
 Run: ``python3 bench/bench_td.py``. Each timing is the best of a few repeats after a
 warm-up.
 """
+# run_all: quick
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import time
 
@@ -46,6 +51,8 @@ def main() -> None:
     print(f"  NLP (SLSQP, epigraph)    : {t_nl * 1e3:9.1f} ms   max |e| (scaled) = {nl.value:.10e}   [{nl.solver}]")
     print(f"  ratio NLP / LP           : {t_nl / t_lp:9.1f} x")
     print(f"  NLP objective / LP       : {nl.value / lp.value:.9f}")
+    result("td.lp_vs_slsqp_2000", t_nl / t_lp, peer="SLSQP on the epigraph form, 2000 samples", target=">= 10",
+           unit="speed-up", sdpkit_s=t_lp, peer_s=t_nl, objective_ratio=nl.value / lp.value)
     print(f"  whole td_model (references, LP, model, evaluation): {t_all * 1e3:.1f} ms; "
           f"max error of the model, simulated: {d.max_error:.6e}")
 

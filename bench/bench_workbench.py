@@ -10,8 +10,13 @@
 Run: ``python3 bench/bench_workbench.py`` (needs ``pip install -e ".[bench]"``).
 Each timing is the best of a few repeats after a warm-up (numba compiled, caches warm).
 """
+# run_all: quick
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import time
 import warnings
@@ -55,6 +60,10 @@ def bench_simulation():
     print(f"   sdpkit simulate         {t_sd * 1e3:9.1f} ms")
     print(f"   scipy.signal.sosfilt    {t_sos * 1e3:9.1f} ms   sdpkit/sosfilt time ratio = {t_sd / t_sos:.2f} (target <= 2)")
     print(f"   scipy.signal.dlsim (ss) {t_dl * 1e3:9.1f} ms   speed-up over dlsim = {t_dl / t_sd:.0f}x (target >= 50x)")
+    result("workbench.simulate_vs_sosfilt", t_sd / t_sos, peer="scipy.signal.sosfilt, 10th order, 1e6 samples",
+           target="<= 2", unit="time ratio sdpkit/peer", sdpkit_s=t_sd, peer_s=t_sos)
+    result("workbench.simulate_vs_dlsim", t_dl / t_sd, peer="scipy.signal.dlsim, 10th order, 1e6 samples",
+           target=">= 50", unit="speed-up", sdpkit_s=t_sd, peer_s=t_dl)
     return t_sd, t_sos, t_dl
 
 
@@ -105,6 +114,8 @@ def bench_sweep():
     print("\n2. sweep: 8 methods x 50 periods x 3 inputs, autopilot, t = 0..15.708 s")
     print(f"   sdpkit sweep            {t_sd:9.3f} s")
     print(f"   python-control          {t_ct:9.3f} s   speed-up = {t_ct / t_sd:.1f}x (target >= 10x)")
+    result("workbench.sweep_vs_control", t_ct / t_sd, peer="python-control sample_system + forced_response",
+           target=">= 10", unit="speed-up", sdpkit_s=t_sd, peer_s=t_ct)
     print(f"   check: tustin MSE on the sine at T = {T0:.4g}: sdpkit {v_sd:.6e}, python-control {v_ct:.6e}")
     return t_sd, t_ct
 

@@ -81,6 +81,8 @@ def test_double_equals_simulate(i, build_dir):
         cm = codegen.load(codegen.export_c(m, "double", name=f"d{i}{form}", form=form), build_dir=build_dir)
         y, counts = cm.run(u)
         ref = zform_reference(held, u, form)  # simulate's SOS / state-space kernels
+        if form == "ss" and m.history is not None:  # a multistep model starts as simulate starts it
+            ref = m.simulate(u).y.reshape(-1, 1)
         assert rel(y[:, 0], ref) <= 1e-13, (method, form, rel(y[:, 0], ref))
         assert counts["n_saturated"] == 0
 

@@ -44,7 +44,9 @@ def export_c(model: Any, arith: Any = "double", *, name: str = "model", form: st
     """C99 source and header for ``model``.
 
     ``model``: a :class:`~sdpkit.DiscreteModel` (``form``: ``"sos"``, ``"ss"`` or
-    ``"auto"``), or a :class:`~sdpkit.nonlinear.NonlinearModel` (``options``: ``T``,
+    ``"auto"``; ``startup``: for a multistep model in double, the registry's start-up
+    ``"rk4"`` (default: the model's own), ``"euler"``, ``"repeat"`` or ``"zero"``, run
+    in the C as ``simulate`` runs it; float and fixed exports run the z-form from rest), or a :class:`~sdpkit.nonlinear.NonlinearModel` (``options``: ``T``,
     ``method`` -- an operator name or lambdas -- and ``startup``; double only).
     ``arith``: ``"double"``, ``"float"`` or ``"Qm.n"`` / a FixedFormat (signed, <= 32 bits).
     ``name``: the C prefix of every generated identifier.
@@ -52,11 +54,12 @@ def export_c(model: Any, arith: Any = "double", *, name: str = "model", form: st
     from ..model import DiscreteModel
 
     if isinstance(model, DiscreteModel):
+        startup = options.pop("startup", None)
         if options:
-            raise ValueError(f"unknown option(s) for a linear model: {sorted(options)}")
+            raise ValueError(f"unknown option(s) for a linear model: {sorted(options)}; valid: startup")
         from ._linear import export_linear
 
-        return export_linear(model, arith, name=name, form=form)
+        return export_linear(model, arith, name=name, form=form, startup=startup)
     from ..nonlinear import NonlinearModel
 
     if isinstance(model, NonlinearModel):

@@ -69,8 +69,8 @@ def model_from_cli(file: Path | None, num: str | None, den: str | None, ascendin
         system = system_from_cli(num, den, ascending)
     if T is None:
         raise ValueError("give the sampling period --T (seconds)")
-    if lambdas is not None or startup is not None:
-        raise ValueError("--lambdas and --startup are for nonlinear model files; for an LTI system use --method operator --coefficients")
+    if lambdas is not None:
+        raise ValueError("--lambdas is for nonlinear model files; for an LTI system use --method operator --coefficients")
     from ..methods import discretize
 
     opts: dict = {}
@@ -92,7 +92,7 @@ def _common():
         "prewarp": typer.Option(None, "--prewarp", help="Tustin prewarp frequency (rad/s)"),
         "coefficients": typer.Option(None, "--coefficients", help="operator coefficients (method operator)"),
         "lambdas": typer.Option(None, "--lambdas", help="nonlinear model files: integration operator lambdas, newest first"),
-        "startup": typer.Option(None, "--startup", help="nonlinear model files: multistep start-up (rk4, repeat = steady, euler, zero)"),
+        "startup": typer.Option(None, "--startup", help="multistep start-up, as simulate's startup= (rk4 = default, repeat = steady, euler, zero)"),
         "arith": typer.Option("double", "--arith", help="double, float or a fixed-point word Qm.n (e.g. Q15.16)"),
         "name": typer.Option("model", "--name", help="C prefix of the generated names (a C identifier)"),
         "form": typer.Option("auto", "--form", help="linear models: sos, ss or auto"),
@@ -122,7 +122,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         if opts:
             code = export_c(model, arith, name=name, **opts)
         else:
-            code = export_c(model, arith, name=name, form=form)
+            code = export_c(model, arith, name=name, form=form, startup=startup)
         paths = code.write(out)
         info = {"files": [str(p) for p in paths], **dict(code.info)}
         if json_out:
@@ -146,7 +146,8 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         from ._fmu import build_fmu
 
         model, opts = model_from_cli(file, num, den, ascending, T, method, prewarp, coefficients, lambdas, startup)
-        code = export_c(model, arith, name=name, **opts) if opts else export_c(model, arith, name=name, form=form)
+        code = (export_c(model, arith, name=name, **opts) if opts else
+                export_c(model, arith, name=name, form=form, startup=startup))
         path = build_fmu(code, Path(out) / f"{name}.fmu")
         if json_out:
             emit_json({"fmu": str(path), **dict(code.info)})

@@ -185,14 +185,19 @@ static int32_t {name}_add({name}_state *s, int32_t a, int32_t b)
 """
 
 
-def render(prog: StepProgram, arith: Arith, name: str, title: str, prov: list[str], defines: dict[str, str]) -> CCode:
-    """Header and source for a step program (shared by linear models and the FMU)."""
+def render(prog: StepProgram, arith: Arith, name: str, title: str, prov: list[str], defines: dict[str, str],
+           startup: Any = None) -> CCode:
+    """Header and source for a step program (shared by linear models and the FMU);
+    ``startup``: a :class:`~sdpkit.codegen._startup.StartupCode` run before the z-form."""
     N = name.upper()
     nxs = max(prog.nx, 1)
     head = common_header(name, arith, title, prov, _ORDER[arith.kind])
     counters = ""
     if arith.kind == "fixed":
         counters = "    uint64_t n_inexact, n_underflow, n_saturated, n_wrapped; /* event counts */\n"
+    if startup is not None:
+        defines = {**defines, **startup.defines}
+        counters += startup.fields
     dl = [f"#define {N}_{k} {v}" for k, v in defines.items()]
     fixed_defs = ""
     if arith.kind == "fixed":
@@ -226,7 +231,7 @@ typedef struct {{
 
 /* all state and counters to zero (the model at rest) */
 void {name}_init({name}_state *s);
-/* state words from x0 ({N}_NX values), or to rest when x0 is NULL; counters kept */
+{"/* start again: the plant state x(0) from x0 (" + N + "_NX0 values), or rest when x0 is NULL */" if startup is not None else "/* state words from x0 (" + N + "_NX values), or to rest when x0 is NULL; counters kept */"}
 void {name}_reset({name}_state *s, const {name}_real *x0);
 /* one frame: outputs y(k) from inputs u(k), state advanced to k+1 */
 void {name}_step({name}_state *{N}_RESTRICT s, const {name}_real *{N}_RESTRICT u, {name}_real *{N}_RESTRICT y);
@@ -261,25 +266,52 @@ void {name}_reset({name}_state *s, const {name}_real *x0)
 {{
     int i;
     for (i = 0; i < {nxs}; i++) {{
-        s->x[i] = (x0 != 0 && i < {prog.nx}) ? x0[i] : 0;
+        s->x[i] = {"0" if startup is not None else "(x0 != 0 && i < " + str(prog.nx) + ") ? x0[i] : 0"};
     }}
-}}
-
+{startup.reset if startup is not None else ""}}}
+{startup.macros + chr(10) if startup is not None else ""}
 void {name}_step({name}_state *{N}_RESTRICT s, const {name}_real *{N}_RESTRICT u, {name}_real *{N}_RESTRICT y)
 {{
 {temps}    (void)s;
     (void)u;
-{chr(10).join(body)}
+{startup.step if startup is not None else ""}{chr(10).join(body)}
 }}
 """
     return CCode(name, header, source, arith, info={"nu": prog.nu, "ny": prog.ny, "nx": prog.nx, "form": prog.form})
 
 
-def export_linear(model: Any, arith: Any = "double", *, name: str = "model", form: str = "auto") -> CCode:
+def _startup_of(model: Any, arith: Arith, startup: Any, form: str) -> str | None:
+    """The start-up the export runs (a registry name), or None for the z-form from rest."""
+    from ..integration import resolve_startup
+
+    su = resolve_startup(startup) if startup is not None else None  # the name is checked for every model
+    lay = getattr(model, "history", None)
+    if lay is None or not (lay.startup_steps > 0 or lay.method.implicit):
+        return None  # one-step methods have no history: startup does not apply
+    if arith.kind != "double":
+        if startup is not None:
+            raise ValueError(f"startup={startup!r}: start-up frames are exported in double only; a {arith.label} "
+                             "export runs the model's z-form from rest (leave startup out)")
+        return None
+    if form == "sos":
+        if startup is None:
+            return None  # the sections: the transfer function from rest
+        raise ValueError("a multistep model's start-up runs on the state space: use form 'ss' or 'auto' "
+                         "(form 'sos' is the transfer function from rest, without startup)")
+    if su is None:
+        su = resolve_startup(model.options.get("startup"))
+    return su
+
+
+def export_linear(model: Any, arith: Any = "double", *, name: str = "model", form: str = "auto",
+                  startup: Any = None) -> CCode:
     """C99 for a linear DiscreteModel (see :func:`sdpkit.codegen.export_c`)."""
+    from ._startup import startup_code
+
     name = check_name(name)
     a = arith_spec(arith)
-    prog = step_program(model, form)
+    su = _startup_of(model, a, startup, form)
+    prog = step_program(model, "ss" if su is not None else form)
     if not model.stable:
         pass  # an unstable model is exported as asked; the header says so
     prov = provenance_lines(model)
@@ -293,9 +325,16 @@ def export_linear(model: Any, arith: Any = "double", *, name: str = "model", for
         "METHOD": f'"{model.method}"',
         "FORM": f'"{prog.form}"',
     }
-    code = render(prog, a, name, "discrete simulation model", prov, defines)
+    if getattr(model, "history", None) is not None:
+        prov.append(f"start-up: {su} (as DiscreteModel.simulate(startup={su!r}))" if su is not None else
+                    "start-up: none, the z-form from rest (DiscreteModel.simulate(u, state=SimState.of(model)))")
+    code = render(prog, a, name, "discrete simulation model", prov, defines,
+                  startup=startup_code(model, su) if su is not None else None)
     info = dict(code.info)
-    info.update(method=model.method, T=float(model.T), order=model.order, arith=a.label, options=dict(model.options))
+    info.update(method=model.method, T=float(model.T), order=model.order, arith=a.label, options=dict(model.options),
+                startup=su)
+    if su is not None:
+        info["nx0"] = model.history.n
     return CCode(code.name, code.header, code.source, a, info=info)
 
 

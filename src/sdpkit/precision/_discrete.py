@@ -108,23 +108,16 @@ class _Builder:
         self.start.append(len(self.coef))
 
 
-#: largest relative difference between the SOS and state-space frequency responses for
-#: which the sections are taken as a realization of the model
-SOS_TOL = 1e-6
-
-
 def sos_mismatch(model: Any) -> float:
-    """Max relative difference of the SOS and state-space frequency responses at 32
-    frequencies in [0, 0.98 pi/T] (away from poles on the unit circle)."""
-    import scipy.signal as sig
-
-    wT = np.linspace(0.0, 0.98 * np.pi, 32) + 1e-3
-    z = np.exp(1j * wT)
-    n = model.order
-    H = np.array([(model.C @ np.linalg.solve(zz * np.eye(n) - model.A, model.B) + model.D)[0, 0] for zz in z])
-    _, Hs = sig.sosfreqz(np.asarray(model.sos, dtype=float), worN=wT)
-    scale = max(float(np.max(np.abs(H))), 1e-300)
-    return float(np.max(np.abs(Hs - H)) / scale)
+    """The relative difference of the model's second-order sections and its state space
+    at the check points of :attr:`sdpkit.DiscreteModel.sos_check` (the one check
+    ``simulate`` also relies on, threshold :data:`sdpkit.model.SOS_TOL` = 1e-9); ``inf``
+    where the sections could not be checked, or where the model's zeros themselves were
+    not reliable."""
+    chk = model.sos_check
+    if chk is None:
+        return float("inf")
+    return float(chk.error) if chk.reliable or chk.error > chk.tolerance else float("inf")
 
 
 def step_program(model: Any, form: str = "auto") -> StepProgram:
@@ -132,7 +125,7 @@ def step_program(model: Any, form: str = "auto") -> StepProgram:
 
     ``form``: ``"sos"`` (SISO only), ``"ss"``, or ``"auto"`` (sos for SISO models whose
     zeros are known and whose sections reproduce the state space's frequency response to
-    :data:`SOS_TOL`, ss otherwise; an explicit "sos" that fails that check is an error). Runge-Kutta models are taken in their held-input
+    :data:`sdpkit.model.SOS_TOL` (1e-9, :attr:`~sdpkit.DiscreteModel.sos_check`), ss otherwise; an explicit "sos" that fails that check is an error). Runge-Kutta models are taken in their held-input
     form ``B`` (what a simulator fed once per frame computes); see docs/export.md.
     """
     if form not in ("auto", "sos", "ss"):
@@ -145,8 +138,10 @@ def step_program(model: Any, form: str = "auto") -> StepProgram:
             f"{nu} inputs and {ny} outputs: use form 'ss'"
         )
     if siso_ok and form in ("auto", "sos"):
+        from ..model import SOS_TOL
+
         mismatch = sos_mismatch(model)
-        if mismatch > SOS_TOL:
+        if not mismatch <= SOS_TOL:
             if form == "sos":
                 raise ValueError(
                     f"the model's second-order sections disagree with its state space (relative "

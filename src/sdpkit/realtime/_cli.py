@@ -42,7 +42,8 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         model, opts = model_from_cli(file, num, den, ascending, T, method, prewarp, coefficients, lambdas, startup)
         from ..codegen import export_c
 
-        code = export_c(model, arith, name=name, **opts) if opts else export_c(model, arith, name=name, form=form)
+        code = (export_c(model, arith, name=name, **opts) if opts else
+                export_c(model, arith, name=name, form=form, startup=startup))
         kind = input_kind or ("maneuver" if opts else "step")
         if csv is not None:
             if not csv.exists():
