@@ -84,8 +84,8 @@ def test_aircraft_ab2_and_fmu(tmp_path, build_dir):
 
 def test_nonlinear_refusals(tmp_path):
     nl = _pendulum(tmp_path)
-    with pytest.raises(ValueError, match="double only"):
-        codegen.export_c(nl, "float", T=0.01)
+    with pytest.raises(ValueError, match="implicit"):
+        codegen.export_c(nl, "float", T=0.01, method="am3")
     with pytest.raises(ValueError, match="unknown integr"):
         codegen.export_c(nl, T=0.01, method="gear")
     # implicit formulas need a Newton solve per frame: refused (or unknown before sdpkit.integration)

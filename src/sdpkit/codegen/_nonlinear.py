@@ -112,9 +112,6 @@ def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", 
 
     name = check_name(name)
     a: Arith = arith_spec(arith)
-    if a.kind != "double":
-        raise ValueError(f"nonlinear models are exported in double only (got {a.label}); "
-                         "emulated short-word runs are in sdpkit.precision.simulate_model")
     impl = getattr(model, "_impl", None)
     if impl is None or not hasattr(impl, "exprs"):
         raise ValueError("only nonlinear models from a model file (load_model) can be exported: "
@@ -125,6 +122,10 @@ def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", 
         raise ValueError(f"T must be a positive frame time in seconds, got {T!r}") from None
     if not (np.isfinite(Tv) and Tv > 0):
         raise ValueError(f"T must be a positive frame time in seconds, got {T!r}")
+    if a.kind != "double":  # the loop of sdpkit.precision.simulate_model, in rounded arithmetic
+        from ._nlround import export_rounded
+
+        return export_rounded(model, a, name=name, T=Tv, method=method, startup=startup)
     m = integrator(method)
     plan = _shared_plan(m, startup)
     if plan is None:  # the loops of sdpkit.nonlinear._integrators before sdpkit.integration
