@@ -200,6 +200,27 @@ def main(argv: list[str] | None = None) -> int:
     ran: dict[str, dict] = {}
     new_results: list[dict] = []
     failed = 0
+    def write() -> dict:
+        """results.json and README.md as they stand (after every script: a stopped run keeps its rows)."""
+        fresh = {r["benchmark"] for r in new_results}
+        ok = {n for n, s in ran.items() if s["rc"] == 0}
+        kept = [r for r in old.get("results", []) if r.get("benchmark") not in fresh and r.get("script") not in ok]
+        scripts_info = dict(old.get("scripts", {}))
+        scripts_info.update(ran)
+        data = {
+            "generated": today,
+            "commit": _commit(),
+            "mode": mode,
+            "machine": {"cpus": os.cpu_count(), "load_before": load_before,
+                        "load_after": round(os.getloadavg()[0], 2), "python": sys.version.split()[0]},
+            "scripts": scripts_info,
+            "results": kept + new_results,
+        }
+        _write_atomic(out_dir / "results.json", json.dumps(data, indent=1) + "\n")
+        _write_atomic(out_dir / "README.md", render_readme(data))
+        return data
+
+    data: dict = {}
     for p, args, timeout in plan:
         name = short(p)
         print(f"== {p.name} {' '.join(args)}", flush=True)
@@ -212,25 +233,13 @@ def main(argv: list[str] | None = None) -> int:
         status = "ok" if rc == 0 else f"FAILED (exit {rc})"
         failed += rc != 0
         print(f"== {p.name}: {status}, {secs:.0f} s, {len(recs)} RESULT line(s)", flush=True)
+        for r in recs:
+            print(f"   {r['benchmark']}: {r.get('ratio')} (target {r.get('target')}, met {r.get('met')})", flush=True)
         if rc != 0 and a.quiet:
             print("\n".join("  | " + ln for ln in lines[-15:]))
-    # keep the last measurement of every benchmark that did not report this time
-    fresh = {r["benchmark"] for r in new_results}
-    kept = [r for r in old.get("results", []) if r.get("benchmark") not in fresh and r.get("script") not in
-            {n for n, s in ran.items() if s["rc"] == 0}]
-    scripts_info = dict(old.get("scripts", {}))
-    scripts_info.update(ran)
-    data = {
-        "generated": today,
-        "commit": _commit(),
-        "mode": mode,
-        "machine": {"cpus": os.cpu_count(), "load_before": load_before, "load_after": round(os.getloadavg()[0], 2),
-                    "python": sys.version.split()[0]},
-        "scripts": scripts_info,
-        "results": kept + new_results,
-    }
-    _write_atomic(out_dir / "results.json", json.dumps(data, indent=1) + "\n")
-    _write_atomic(out_dir / "README.md", render_readme(data))
+        data = write()
+    if not plan:
+        data = write()
     print(f"wrote {out_dir / 'README.md'} and {out_dir / 'results.json'} ({len(data['results'])} rows; "
           f"{failed} script(s) failed)")
     return 1 if failed else 0
