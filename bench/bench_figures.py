@@ -16,8 +16,13 @@ each that fills the numba caches). Each run builds the report's sections
 
 Timings on a shared machine: the medians and the ratio are what to read.
 """
+# run_all: quick --repeats 1
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import json
@@ -100,6 +105,9 @@ def main() -> int:
           f"{all(r['par_identical'] for r in res['new'])})")
     print(f"  ratio png old/new: {o['png_cpu'] / n['png_cpu']:.2f}x; figure cost old/(new png+layout): "
           f"{o['png_cpu'] / (n['png_cpu'] + n['layout_cpu']):.2f}x; total old/new {o['total_cpu'] / n['total_cpu']:.2f}x")
+    result("figures.png_cpu_vs_base", o["png_cpu"] / (n["png_cpu"] + n["layout_cpu"]),
+           peer=f"the figure path of {a.base} ({a.example} report)", target=">= 2", unit="speed-up (figure CPU)",
+           total_ratio=o["total_cpu"] / n["total_cpu"], repeats=a.repeats)
     return 0
 
 

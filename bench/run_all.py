@@ -149,7 +149,12 @@ def render_readme(data: dict) -> str:
         lines.append(f"| `{r['benchmark']}` | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} | {met} "
                      f"| {when} |")
     lines += ["", "## Scripts (last run)", "", "| script | arguments | exit | seconds | results |", "|---|---|---|---|---|"]
-    for name, s in sorted(data.get("scripts", {}).items()):
+    runs = data.get("scripts", {})
+    for name in sorted(set(runs) | {short(p) for p in scripts()}):
+        s = runs.get(name)
+        if s is None:
+            lines.append(f"| `bench_{name}.py` | - | not run yet | - | - |")
+            continue
         lines.append(f"| `bench_{name}.py` | `{' '.join(s.get('args', [])) or '(none)'}` | {s.get('rc')} | "
                      f"{s.get('seconds', 0):.0f} | {s.get('n_results', 0)} |")
     m = data.get("machine", {})
