@@ -328,11 +328,28 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
     return Y, X, bad, st
 
 
+def _is_batch(model, u: Any, state: Any) -> bool:
+    """Batched samples: (N, b) for a one-input model (b > 1), (N, m, b), or a batch's states."""
+    if state is not None and not isinstance(state, SimState):
+        # a batch's final_states (any sequence of states), or the BatchResponse itself
+        return hasattr(state, "__len__") or type(state).__name__ == "BatchResponse"
+    if _is_signals(u) or state is not None:
+        return False
+    shape = np.shape(u)
+    return len(shape) == 3 or (len(shape) == 2 and model.B.shape[1] == 1 and shape[1] != 1)
+
+
 def simulate_model(model, u: Any, t_final: Any = None, *, x0: Any = None, states: bool = False,
                    startup: Any = None, state: SimState | None = None):
     """:meth:`DiscreteModel.simulate` (see there)."""
     from .model import DiscreteResponse
 
+    if _is_batch(model, u, state):
+        from .batch import simulate_lanes
+
+        if t_final is not None:
+            raise ValueError("t_final is for signals; batched input samples set the length themselves")
+        return simulate_lanes(model, u, x0=x0, states=states, startup=startup, state=state)
     if state is not None:
         if x0 is not None:
             raise ValueError("give either state= (to continue a run) or x0=, not both")

@@ -1,0 +1,387 @@
+"""Batched simulation: many input signals through one model, or many models of one
+structure, in one compiled call.
+
+Layout (batch axis last, as the lane axis of the compiled loop):
+
+- one model with ``m`` inputs: ``u`` of shape ``(N, b)`` when ``m == 1`` (``(N, 1)`` is
+  one run, as before), ``(N, m, b)`` in general;
+- :func:`simulate_batch` over ``b`` models: ``u`` of shape ``(N,)`` / ``(N, m)`` (the same
+  input for every model) or ``(N, b)`` / ``(N, m, b)`` (one per model).
+
+Outputs: ``y`` is ``(N, b)`` when the model has one output, else ``(N, p, b)``.
+
+Every lane takes the path its one-by-one :meth:`DiscreteModel.simulate` would take — the
+same start-up, the second-order sections for a long SISO run from rest where that lane's
+own check shows them equal to the state space, else the state space — and the state-space
+loop does each lane's arithmetic in the same order as the one-lane loop, so a batch equals
+the runs one by one to the last bit (tests/core/test_batch.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import integration as integ
+from ._stepping import SimState, _history_state, _startup_steps, initial_state
+from .model import SOS_MIN_SAMPLES
+
+__all__ = ["BatchResponse", "simulate_batch", "simulate_lanes"]
+
+#: lanes x samples x (order + inputs + outputs) above which a batch is refused before
+#: allocating (about 2 GB of float64 working arrays)
+MAX_BATCH_VALUES = 250_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResponse:
+    """Responses of ``b`` lanes: ``t`` (N,), ``y`` (N, b) or (N, p, b), ``u`` as given.
+
+    ``diverged_at[l]`` is lane l's first sample outside the finite range, or -1;
+    ``final_states[l]`` continues lane l (``simulate(u2, state=r.final_states)`` continues
+    the whole batch). ``x`` (N, n, b) when ``states=True``. ``lane(l)`` is one lane as a
+    :class:`~sdpkit.DiscreteResponse`.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    x: np.ndarray | None
+    u: np.ndarray
+    method: str
+    T: Any
+    diverged_at: np.ndarray
+    final_states: tuple
+
+    @property
+    def lanes(self) -> int:
+        return int(self.diverged_at.size)
+
+    @property
+    def diverged(self) -> np.ndarray:
+        return self.diverged_at >= 0
+
+    def lane(self, i: int):
+        from .model import DiscreteResponse
+
+        if not -self.lanes <= i < self.lanes:
+            raise IndexError(f"lane {i} is out of range for a batch of {self.lanes}")
+        y = self.y[..., i]
+        u = self.u[..., i] if self.u.ndim > 1 and self.u.shape[-1] == self.lanes else self.u
+        T = float(np.asarray(self.T).reshape(-1)[i if np.ndim(self.T) else 0])
+        bad = int(self.diverged_at[i])
+        x = None if self.x is None else self.x[..., i]
+        return DiscreteResponse(t=self.t if self.t.ndim == 1 else self.t[:, i], y=y, x=x, u=u,
+                                method=self.method, T=T, diverged_at=None if bad < 0 else bad,
+                                final_state=self.final_states[i])
+
+    def __len__(self) -> int:
+        return self.lanes
+
+    def __repr__(self) -> str:
+        nd = int(np.count_nonzero(self.diverged))
+        return (f"<BatchResponse {self.method} lanes={self.lanes} samples={len(self.t)}"
+                f"{f' diverged={nd}' if nd else ''}>")
+
+
+def _lanes_input(U: Any, model, b: int | None, what: str) -> np.ndarray:
+    """``U`` as (N, m, b) (b from U unless given: then U may be shared); the size is
+    checked before anything is allocated."""
+    m = model.B.shape[1]
+    shape = np.shape(U)
+    lanes = b if b is not None else (shape[-1] if len(shape) >= 2 else 1)
+    _check_size(shape[0] if shape else 0, int(lanes), model)
+    U = np.asarray(U, dtype=float)
+    if U.ndim == 1:
+        if m != 1:
+            raise ValueError(f"{what}: a model with {m} inputs needs samples of shape (N, {m}) or (N, {m}, b)")
+        U = U.reshape(-1, 1, 1)
+    elif U.ndim == 2:
+        if m == 1:
+            U = U.reshape(U.shape[0], 1, U.shape[1])
+        elif U.shape[1] == m and b is not None:
+            U = U.reshape(U.shape[0], m, 1)
+        else:
+            raise ValueError(f"{what}: a model with {m} inputs takes batched samples of shape (N, {m}, b), "
+                             f"got {U.shape}")
+    elif U.ndim != 3 or U.shape[1] != m:
+        raise ValueError(f"{what}: batched samples must have shape (N, b) for one input or (N, {m}, b), got {U.shape}")
+    if b is not None and U.shape[2] not in (1, b):
+        raise ValueError(f"{what}: {U.shape[2]} input lanes for {b} models (give one shared input or one per model)")
+    if b is not None and U.shape[2] == 1 and b > 1:
+        U = np.broadcast_to(U, (U.shape[0], m, b))
+    if not np.all(np.isfinite(U)):
+        raise ValueError("input samples contain non-finite values")
+    return np.ascontiguousarray(U)
+
+
+def _check_size(N: int, b: int, model) -> None:
+    n, m, p = model.order, model.B.shape[1], model.C.shape[0]
+    need = N * b * (n + m + p + 1)
+    if need > MAX_BATCH_VALUES:
+        raise ValueError(f"a batch of {b} lanes x {N} samples needs {need:,} values; at most "
+                         f"{MAX_BATCH_VALUES:,} (split the batch)")
+
+
+def _start(models, U: np.ndarray, x0s, startup, states):
+    """Initial states per lane, the start-up frames of multistep models run per lane.
+
+    Returns ``(sts, starts, done)``: each lane's state after ``done`` samples (the same for
+    all lanes: the start-up length) and, for lanes that ran start-up frames, their outputs
+    and plant states (``starts[lane] = (Y, X)``). Lanes of one model from one initial state
+    share one state object (no per-lane work).
+    """
+    b, N = U.shape[2], U.shape[0]
+    sts: list = []
+    starts: dict = {}
+    done = 0
+    shared = None
+    for lane in range(b):
+        model = models[lane]
+        if states is not None:
+            st = states[lane]
+        elif shared is not None and model is models[0] and x0s[lane] is x0s[0]:
+            st = shared
+        else:
+            st = initial_state(model, x0s[lane], startup, None)
+            if lane == 0 and st.kind == "state":
+                shared = st
+        if st.kind == "startup":
+            used = 0
+            Ul = U[:, :, lane]
+            if st.startup in ("rk4", "euler"):
+                t = (st.k + np.arange(N)) * model.T
+                Yl, st, used = _startup_steps(model, st, Ul, t, None)
+                Xl = np.full((used, model.order), np.nan)
+                Xl[:, :model.history.n] = np.asarray(st.xs)[st.k - used:st.k]
+                starts[lane] = (Yl, Xl)
+            if not st.diverged and used < N:
+                st = _history_state(model, st, Ul[used])
+            done = used
+        sts.append(st)
+    return sts, starts, done
+
+
+class _Finals(Sequence):
+    """The lanes' final states (a sequence of :class:`SimState`), made on first access."""
+
+    def __init__(self, make, b: int):
+        self._make, self._b = make, b
+        self._cache: dict[int, SimState] = {}
+
+    def __len__(self) -> int:
+        return self._b
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return tuple(self[j] for j in range(*i.indices(self._b)))
+        if not -self._b <= i < self._b:
+            raise IndexError(f"lane {i} is out of range for a batch of {self._b}")
+        i %= self._b
+        if i not in self._cache:
+            self._cache[i] = self._make(i)
+        return self._cache[i]
+
+    def __iter__(self):
+        return (self[i] for i in range(self._b))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sequence) and len(other) == self._b and all(a == b for a, b in zip(self, other))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<{self._b} final states>"
+
+
+def _run(models, U: np.ndarray, x0s, startup, keep: bool, states, shared: bool):
+    from . import _batch_kernels as bk
+    from . import kernels
+
+    model = models[0]
+    N, m, b = U.shape
+    n, p = model.order, model.C.shape[0]
+    for st in states or ():
+        if st.diverged:
+            raise ValueError("the simulation diverged; its state cannot be continued")
+    sts, starts, done = _start(models, U, x0s, startup, states)
+    Y = np.empty((N, p, b))
+    X = np.empty((N, n, b)) if keep else None
+    bad = np.full(b, -1, dtype=np.int64)
+    special: dict = {}  # lane -> its final state, for lanes not on the batched loop
+    for lane, (Yl, Xl) in starts.items():
+        Y[:done, :, lane] = Yl
+        if X is not None:
+            X[:done, :, lane] = Xl
+    rest = N - done
+    ss_lanes = []
+    may_sos = rest >= SOS_MIN_SAMPLES and model.is_siso and not keep
+    for lane in range(b):
+        st, mdl = sts[lane], models[lane]
+        if st.diverged:
+            bad[lane] = st.k
+            special[lane] = st
+            continue
+        if rest == 0:
+            special[lane] = st
+            continue
+        if st.kind == "sos":
+            z = np.array(st.x)
+            y, bb = kernels.sos_filter_state(np.ascontiguousarray(mdl.sos), np.ascontiguousarray(U[done:, 0, lane]), z)
+            Y[done:, 0, lane] = y
+            special[lane] = SimState("sos", z, st.k + rest, mdl.T, mdl.method, st.startup, diverged=bb >= 0)
+            if bb >= 0:
+                bad[lane] = done + int(bb)
+            continue
+        # a long SISO run from rest goes on the sections where that lane's check allows
+        # (exactly as the one-by-one run would)
+        if (may_sos and st.kind == "state" and st.k == 0 and not np.any(st.x)
+                and (fast := mdl._fast_run(U[done:, :, lane])) is not None):
+            y, bb, z = fast
+            Y[done:, 0, lane] = y
+            special[lane] = SimState("sos", z, st.k + rest, mdl.T, mdl.method, st.startup, diverged=bb >= 0)
+            if bb >= 0:
+                bad[lane] = done + int(bb)
+            continue
+        ss_lanes.append(lane)
+    pos: dict = {}
+    xout = np.empty((n, 0))
+    if ss_lanes:
+        idx = np.asarray(ss_lanes)
+        every = len(ss_lanes) == b
+        Ul = U[done:] if every and done == 0 else np.ascontiguousarray(U[done:][:, :, idx])
+        if every and all(st is sts[0] for st in sts):
+            Xs0 = np.repeat(np.asarray(sts[0].x, dtype=float).reshape(n, 1), b, axis=1)
+        else:
+            Xs0 = np.ascontiguousarray(np.stack([np.asarray(sts[i].x, dtype=float) for i in ss_lanes], axis=1))
+        cA, cB, cC, cD = _compressed([model], [0]) if shared else _compressed(models, ss_lanes)
+        Yb, Xb, bb, xout = bk.ss_batch(cA, cB, cC, cD, Ul, Xs0, keep, not shared, bk.chunk_for(n))
+        if every:
+            Y[done:] = Yb
+            if X is not None:
+                X[done:] = Xb
+        else:
+            Y[done:, :, idx] = Yb
+            if X is not None:
+                X[done:, :, idx] = Xb
+        hit = bb >= 0
+        bad[idx[hit]] = done + bb[hit]
+        pos = {lane: j for j, lane in enumerate(ss_lanes)}
+    for lane in np.nonzero(bad >= 0)[0]:  # NaN from the first bad sample on (start-up, sections)
+        Y[bad[lane]:, :, lane] = np.nan
+        if X is not None:
+            X[bad[lane]:, :, lane] = np.nan
+
+    def make(lane: int) -> SimState:
+        if lane in special:
+            return special[lane]
+        st, mdl = sts[lane], models[lane]
+        return SimState("state", xout[:, pos[lane]].copy(), st.k + rest, mdl.T, mdl.method, st.startup,
+                        diverged=bool(bad[lane] >= 0))
+
+    return Y, X, bad, _Finals(make, b), sts
+
+
+def _stage_B(model) -> np.ndarray:
+    """(n, q m): the input matrices of the q input stages side by side, in the one-lane
+    loop's order of summation (stage, then input)."""
+    Bs = model.B.reshape(1, *model.B.shape) if not model.stages else np.stack([Bc for _, Bc in model.stages])
+    q, n, m = Bs.shape
+    return Bs.transpose(1, 0, 2).reshape(n, q * m)
+
+
+def _compressed(models, lanes):
+    """The four matrices in compressed rows, with a lane axis over ``lanes`` of ``models``."""
+    from ._batch_kernels import compress
+
+    sel = [models[i] for i in lanes]
+    m = sel[0].B.shape[1]
+    A = np.stack([md.A for md in sel], axis=-1)
+    B = np.stack([_stage_B(md) for md in sel], axis=-1)
+    C = np.stack([md.C for md in sel], axis=-1)
+    D = np.stack([md.D for md in sel], axis=-1)
+    return compress(A), compress(B, width=m), compress(C), compress(D)
+
+
+def _x0_lanes(model, x0: Any, b: int) -> list:
+    if x0 is None:
+        return [None] * b
+    a = np.asarray(x0, dtype=float)
+    if a.ndim == 2 and a.shape[1] == b and b > 1:
+        return [a[:, i] for i in range(b)]
+    return [a] * b
+
+
+def simulate_lanes(model, u: Any, *, x0: Any = None, states: bool = False, startup: Any = None,
+                   state: Any = None) -> BatchResponse:
+    """``model.simulate`` for batched input samples (see the module docstring).
+
+    ``x0``: None, one state for every lane, or (order, b) one per lane. ``state``: a
+    :class:`BatchResponse`'s ``final_states`` (continues every lane).
+    """
+    U = _lanes_input(u, model, None, "simulate")
+    b = U.shape[2]
+    sts = _states_arg(state, b, [model] * b, x0, startup)
+    Y, X, bad, finals, _ = _run([model] * b, U, _x0_lanes(model, x0, b), startup, states, sts, shared=True)
+    t = (0 if sts is None else sts[0].k) + np.arange(U.shape[0], dtype=float)
+    return _response(model.method, model.T, t * model.T, Y, X, np.asarray(u, dtype=float), bad, finals)
+
+
+def simulate_batch(models, u: Any, *, x0: Any = None, states: bool = False, startup: Any = None,
+                   state: Any = None) -> BatchResponse:
+    """Simulate ``b`` models of one structure (same order, inputs, outputs and method) in
+    one compiled call, each at its own ``T`` (a sweep's models over periods).
+
+    ``u``: the same samples for every model, ``(N,)`` / ``(N, m)``, or one per model,
+    ``(N, b)`` / ``(N, m, b)``; held over each model's own frame. Lane l equals
+    ``models[l].simulate(u_l)`` to the last bit.
+    """
+    models = list(models)
+    if not models:
+        raise ValueError("simulate_batch needs at least one model")
+    m0 = models[0]
+    for i, md in enumerate(models):
+        if (md.order, md.B.shape[1], md.C.shape[0]) != (m0.order, m0.B.shape[1], m0.C.shape[0]):
+            raise ValueError(f"model {i} has order {md.order} with {md.B.shape[1]} inputs and {md.C.shape[0]} outputs; "
+                             f"a batch needs one structure (model 0: order {m0.order}, {m0.B.shape[1]} inputs, "
+                             f"{m0.C.shape[0]} outputs)")
+        if md.method != m0.method:
+            raise ValueError(f"model {i} is {md.method!r}, model 0 {m0.method!r}: a batch needs one method")
+        if len(md.stages) != len(m0.stages):
+            raise ValueError(f"model {i} has {len(md.stages)} input stages, model 0 {len(m0.stages)}")
+    b = len(models)
+    U = _lanes_input(u, m0, b, "simulate_batch")
+    sts = _states_arg(state, b, models, x0, startup)
+    Y, X, bad, finals, _ = _run(models, U, _x0_lanes(m0, x0, b), startup, states, sts, shared=False)
+    Ts = np.array([md.T for md in models])
+    k0 = 0 if sts is None else sts[0].k
+    k = k0 + np.arange(U.shape[0], dtype=float)
+    # one time axis when every model has the same period, else (N, b)
+    t = k * Ts[0] if np.all(Ts == Ts[0]) else k[:, None] * Ts[None, :]
+    return _response(m0.method, Ts, t, Y, X, np.asarray(u, dtype=float), bad, finals)
+
+
+def _states_arg(state, b: int, models, x0, startup):
+    if state is None:
+        return None
+    if x0 is not None:
+        raise ValueError("give either state= (to continue a run) or x0=, not both")
+    sts = tuple(state.final_states) if isinstance(state, BatchResponse) else tuple(state)
+    if len(sts) != b or not all(isinstance(s, SimState) for s in sts):
+        raise ValueError(f"state must be the {b} final_states of a batch of {b} lanes")
+    if len({s.k for s in sts}) != 1:
+        raise ValueError("the lanes' states stand at different samples")
+    for md, s in zip(models, sts):
+        if s.T != md.T or s.method != md.method:
+            raise ValueError(f"a state belongs to a {s.method!r} model at T = {s.T:g}, "
+                             f"not this {md.method!r} model at T = {md.T:g}")
+        if startup is not None and integ.resolve_startup(startup) != s.startup:
+            raise ValueError(f"the state was started with startup={s.startup!r}; a continuation keeps it")
+    return sts
+
+
+def _response(method, T, t, Y, X, u, bad, finals) -> BatchResponse:
+    y = Y[:, 0, :] if Y.shape[1] == 1 else Y
+    return BatchResponse(t=t, y=y, x=X, u=u, method=method, T=T, diverged_at=bad, final_states=finals)
