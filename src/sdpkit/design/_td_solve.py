@@ -101,6 +101,103 @@ def _lp(c, A_ub, b_ub, A_eq, b_eq, bounds):
     return res
 
 
+#: min-max: samples in the first constraint subset, and at most this many added per round
+_SUBSET = 1000
+_ADD = 500
+
+
+def _minmax(P: np.ndarray, r: np.ndarray, eq) -> LinearSolution:
+    """The min-max design, solved so that its accuracy does not depend on the horizon.
+
+    Two things limit an LP solved directly over every sample: its feasibility tolerance is
+    absolute, so where the optimal error is 1e-7 of the response (20,000 samples of a smooth
+    input) the optimum is found to only about 1e-4 of itself; and its size grows with the
+    samples. So the LP in the SVD basis of the response comes first (it keeps exact fits
+    with small coefficients), the least-squares solution replaces it where better, and an
+    LP solves for the correction, whose targets (the residual) are then O(1) after scaling; a second pass
+    recentres at that answer. Each pass generates constraints: the LP runs over a subset of
+    the samples (evenly spaced plus the largest residuals), the full residual is checked,
+    and the most violated samples are added until none exceeds the subset's optimum. The
+    optimum is exact for the whole horizon (a min-max optimum is fixed by p + 1 active
+    samples); ``iterations`` counts the LP solver's iterations over all rounds. The LP is
+    posed in the (column-scaled) coefficients, see :func:`_coefficient_lp`.
+    """
+    M, p = P.shape
+    # a candidate replaces the current answer only if it is better by more than rounding
+    # (1e3 eps of the targets): at rounding level the SVD-basis answer, whose coefficients
+    # stay small, is kept (an exact fit with huge coefficients simulates worse)
+    floor = 1e3 * np.finfo(float).eps * float(np.max(np.abs(r)))
+    sol, rounds, its = _generated(P, r, eq, lambda Ps, rs, e: _full_lp(Ps, rs, "minmax", e))
+    theta, best = sol.theta, sol.value
+    ls = constrained_lstsq(P, r, eq)
+    val = criterion_value(P @ ls - r, "minmax")
+    if val < best - floor:
+        theta, best = ls, val
+    eq0 = None if eq is None else (eq[0], 0.0)
+    for _pass in range(3):
+        res = r - P @ theta
+        if not np.max(np.abs(res)) > 0.0:
+            break
+        sol, n_r, n_it = _generated(P, res, eq0, _coefficient_lp)
+        rounds, its = rounds + n_r, its + n_it
+        cand = theta + sol.theta
+        val = criterion_value(P @ cand - r, "minmax")
+        if not val < best - floor:
+            break
+        theta, best = cand, val
+    return LinearSolution(theta, best, f"highs-lp (minmax, centred, {rounds} rounds)", its)
+
+
+def _generated(P: np.ndarray, res: np.ndarray, eq, solve):
+    """Constraint generation: ``solve`` (an LP on a subset of rows) over a growing subset
+    of the samples until no sample's error exceeds the subset's optimum. Returns the last
+    solution (its ``theta`` and its ``value`` over every sample), rounds, LP iterations."""
+    M, p = P.shape
+    scale = float(np.max(np.abs(res)))
+    S = np.unique(np.concatenate([np.linspace(0, M - 1, min(M, _SUBSET)).round().astype(np.int64),
+                                  np.argsort(np.abs(res))[-min(M, 4 * p + 4):]]))
+    rounds = its = 0
+    while True:
+        rounds += 1
+        sol = solve(P[S], res[S], eq)
+        its += sol.iterations
+        e = P @ sol.theta - res
+        viol = np.nonzero(np.abs(e) > sol.value * (1.0 + 1e-9) + 1e-14 * scale)[0]
+        new = np.setdiff1d(viol, S)
+        if new.size == 0 or S.size == M:
+            return LinearSolution(sol.theta, criterion_value(e, "minmax"), sol.solver, its), rounds, its
+        S = np.union1d(S, new[np.argsort(np.abs(e[new]))[-_ADD:]])
+
+
+def _coefficient_lp(P: np.ndarray, r: np.ndarray, eq) -> LinearSolution:
+    """min-max LP in the coefficients themselves (columns scaled to norm sqrt(M), targets
+    to max 1): no rank truncation, so directions whose singular values are at rounding
+    level of the largest (shifted copies of one smooth response) stay available to the
+    correction, where they matter at the level of the optimal error."""
+    M, p = P.shape
+    cn = np.linalg.norm(P, axis=0)
+    cn[cn == 0] = 1.0
+    cs = math.sqrt(M)
+    Ps = P / cn * cs
+    rs = float(np.max(np.abs(r))) or 1.0
+    rr = r / rs
+    one = np.ones((M, 1))
+    A_ub = sp.csr_matrix(np.vstack([np.hstack([Ps, -one]), np.hstack([-Ps, -one])]))
+    b_ub = np.concatenate([rr, -rr])
+    cost = np.zeros(p + 1)
+    cost[-1] = 1.0
+    A_eq = b_eq = None
+    if eq is not None:
+        g = np.asarray(eq[0], float) / cn * cs
+        gs = float(np.max(np.abs(g))) or 1.0
+        A_eq = np.concatenate([g / gs, [0.0]]).reshape(1, -1)
+        b_eq = np.array([eq[1] / gs / rs])
+    res = _lp(cost, A_ub, b_ub, A_eq, b_eq, [(None, None)] * p + [(0.0, None)])
+    theta = res.x[:p] / cn * cs * rs
+    it = int(getattr(res, "nit", 0) or 0)
+    return LinearSolution(theta, criterion_value(P @ theta - r, "minmax"), "highs-lp (minmax, coefficients)", it)
+
+
 def solve_linear(P: np.ndarray, r: np.ndarray, criterion: str, eq: tuple[np.ndarray, float] | None = None) -> LinearSolution:
     """Minimize the criterion of ``P theta - r`` (optionally with ``g @ theta = val``) exactly."""
     P = np.asarray(P, float)
@@ -114,6 +211,13 @@ def solve_linear(P: np.ndarray, r: np.ndarray, criterion: str, eq: tuple[np.ndar
     if criterion == "l2":
         theta = constrained_lstsq(P, r, eq)
         return LinearSolution(theta, criterion_value(P @ theta - r, "l2"), "lstsq")
+    if criterion == "minmax":
+        return _minmax(P, r, eq)
+    return _full_lp(P, r, criterion, eq)
+
+
+def _full_lp(P: np.ndarray, r: np.ndarray, criterion: str, eq) -> LinearSolution:
+    """The LP over every row of ``P`` (min-max or L1), in the scaled SVD basis."""
     M, p = P.shape
     Ur, Mr, V0 = _basis(P)
     k, k0 = Ur.shape[1], V0.shape[1]

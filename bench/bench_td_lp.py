@@ -1,0 +1,78 @@
+"""The min-max design where the horizon matters: LP against SLSQP at 20,000 and 200,000
+samples and 5 to 20 free coefficients, side by side, printing the ratios and both optima.
+
+Problems (poles mapped exactly, ``sdpkit.design.td.linear_problem``): a random stable
+system of order n (seeded) with NZ = n - 1 .. 2n - 1 free numerator coefficients, the
+response to sin(t) sampled over the horizon. sdpkit's LP (centred at the least-squares
+solution, constraints generated from a subset of samples; ``_td_solve.solve_linear``)
+against SLSQP on the epigraph form (``_td_solve.epigraph_nlp``, the same data). The
+optimum of each is printed: the LP's must be no worse than SLSQP's.
+
+Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples) or ``--full`` (adds
+200,000 samples and 20 coefficients; SLSQP there takes minutes). CPU time, best of one or
+two runs. Prints ``RESULT`` lines for bench/run_all.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+import sdpkit as sd
+from sdpkit.design._td_solve import epigraph_nlp, solve_linear
+from sdpkit.design.td import linear_problem
+
+
+def cpu(f, repeat=1):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = f()
+        best = min(best, time.process_time() - t0)
+    return best, out
+
+
+def system(n: int, rng) -> sd.LTISystem:
+    poles: list[complex] = []
+    while len(poles) < n:
+        if n - len(poles) >= 2:
+            w, z = rng.uniform(0.5, 3), rng.uniform(0.2, 0.8)
+            poles += [complex(-z * w, w * np.sqrt(1 - z * z)), complex(-z * w, -w * np.sqrt(1 - z * z))]
+        else:
+            poles.append(complex(-rng.uniform(0.5, 3)))
+    G = sd.zpk(list(-rng.uniform(0.5, 4, max(n - 2, 0))), poles, 1.0)
+    return sd.zpk(G.zeros, poles, 1.0 / G.dc_gain())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--full", action="store_true", help="also 200,000 samples and 20 free coefficients")
+    args = ap.parse_args()
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    rng = np.random.default_rng(7)
+    cases = [(20_000, 5), (20_000, 10)]
+    if args.full:
+        cases += [(20_000, 20), (200_000, 5), (200_000, 10), (200_000, 20)]
+    print(f"{'samples':>8} {'free':>5} {'LP s':>8} {'SLSQP s':>9} {'ratio':>7} {'LP max|e|':>13} {'SLSQP max|e|':>13}")
+    for N, free in cases:
+        n = max(2, (free + 1) // 2)
+        G = system(n, rng)
+        T = 100.0 / N
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob = linear_problem(G, T, zeros=free - 1, inputs=[sd.sine(1.0, 1.0)], t_final=(N - 1) * T)
+        t_lp, lp = cpu(lambda prob=prob: solve_linear(prob.P, prob.r, "minmax", prob.eq), 2)
+        t_nl, nl = cpu(lambda prob=prob, lp=lp: epigraph_nlp(prob.P, prob.r, prob.eq, maxiter=3000))
+        print(f"{N:8d} {prob.P.shape[1]:5d} {t_lp:8.3f} {t_nl:9.3f} {t_nl / t_lp:7.1f} {lp.value:13.6e} {nl.value:13.6e}")
+        assert lp.value <= nl.value * (1 + 1e-9), "the LP optimum must be no worse than SLSQP's"
+        print(f"RESULT td_lp_{N}_{prob.P.shape[1]} slsqp_over_lp={t_nl / t_lp:.2f} target>=10 "
+              f"lp_value={lp.value:.6e} slsqp_value={nl.value:.6e}")
+
+
+if __name__ == "__main__":
+    main()
