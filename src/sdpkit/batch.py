@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import integration as integ
+from ._repr import notebook_repr
 from ._stepping import SimState, _history_state, _startup_steps, initial_state
 from .model import SOS_MIN_SAMPLES
 
@@ -36,6 +37,7 @@ __all__ = ["BatchResponse", "simulate_batch", "simulate_lanes"]
 MAX_BATCH_VALUES = 250_000_000
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class BatchResponse:
     """Responses of ``b`` lanes: ``t`` (N,), ``y`` (N, b) or (N, p, b), ``u`` as given.

@@ -85,6 +85,7 @@ from ..integration import Integrator  # noqa: E402  (re-exported: an integration
 _matrix = matrix  # the name other modules of the package use
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class PrecisionState:
     """Where a simulation stopped: give it as ``state=`` to go on from there.
