@@ -138,7 +138,7 @@ def new_figure(rows: int = 1, cols: int = 1, *, width: float = 5.8, height: floa
         for c in range(cols):
             share = axes[0, c] if (sharex and r > 0) else None
             ax = fig.add_axes((0.1, 0.1, 0.5, 0.5), sharex=share)
-            ax.tick_params(labelsize=FONT["tick"])
+            ax.tick_params(which="both", labelsize=FONT["tick"])
             ax.grid(True, which="major", alpha=0.3, lw=0.6)
             if aspect_equal:
                 ax.set_aspect("equal", adjustable="datalim")

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from .._figstyle import EXACT, StyleMap, finish, fit_limits, left_out_note, new_figure, trace_problem
 from ..model import DiscreteResponse
@@ -85,6 +86,7 @@ def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteRes
     ax.plot(fine.t, ry, label="exact", **EXACT)
     styles = StyleMap(sorted({r.T for r in responses}))
     left, errs = [], []
+    handles = [Line2D([], [], label="exact", **EXACT)]
     for r in sorted(responses, key=lambda r: r.T):
         lab = f"T = {r.T:g} s"
         y = _y(r)
@@ -95,7 +97,8 @@ def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteRes
         st = styles[r.T]
         t = np.asarray(r.t, float)
         ax.step(t, y, where="post", lw=0.9, color=st.color, ls=st.linestyle)
-        ax.plot(t, y, ls="none", marker=st.marker, ms=_ms(len(t)), color=st.color, label=lab)
+        ax.plot(t, y, ls="none", marker=st.marker, ms=_ms(len(t)), color=st.color)
+        handles.append(Line2D([], [], lw=0.9, ms=4, label=lab, **st.kw()))
         e = y - _ref_at(fine, t)
         ax2.plot(t, e, lw=0.8, ms=_ms(len(t)), **st.kw())
         errs.append(e)
@@ -112,4 +115,5 @@ def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteRes
     if left:
         notes.append(left_out_note(left, "runs"))
     fig.sdp_left_out = tuple(left)
-    return finish(fig, axes, title=title or "one method at several sampling periods", footnotes=notes)
+    return finish(fig, axes, title=title or "one method at several sampling periods", footnotes=notes,
+                  handles=handles)
