@@ -64,8 +64,10 @@ print(json.dumps(acc))
 
 def run(src: Path, example: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), MPLBACKEND="Agg")
-    out = subprocess.run([sys.executable, "-c", CHILD, str(example), str(src)], env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", CHILD, str(example), str(src)], env=env,
                          capture_output=True, text=True)
+    if out.returncode:
+        raise SystemExit(f"error: the run on {src} failed:\n{out.stderr[-3000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

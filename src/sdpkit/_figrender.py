@@ -4,7 +4,7 @@
 drawn once (no ``bbox_inches="tight"``, which draws twice; figures from
 :func:`sdpkit._figstyle.finish` are already laid out). With ``jobs > 1`` on a platform that
 forks, the figures are split over forked worker processes (the figures are inherited by the
-fork, never pickled); each worker returns its PNG bytes. The PNGs carry no time stamp or
+fork, never pickled; each worker opens its own fonts); each worker returns its PNG bytes. The PNGs carry no time stamp or
 software tag that varies, so serial and parallel rendering give byte-identical files.
 
 ``jobs``: None reads ``SDPKIT_RENDER_JOBS`` (default 1: serial); 0 means one per CPU.
@@ -77,8 +77,24 @@ def _render_many(figs: list[tuple[str, Any]], dpi: float | None) -> dict[str, by
     return out
 
 
+def _fresh_fonts() -> None:  # pragma: no cover - in the child
+    """Drop every cached FreeType font the fork inherited. An inherited FT2Font shares its
+    file offset with the parent's: both reading glyphs at once corrupts the reads ("too many
+    hints", "invalid outline"). matplotlib clears its own font cache at fork; the mathtext
+    parse cache (log-axis tick labels) holds font sets of its own."""
+    import matplotlib.font_manager as fm
+    from matplotlib import mathtext
+
+    fm._get_font.cache_clear()
+    cached = getattr(mathtext.MathTextParser, "_parse_cached", None)
+    if cached is not None and hasattr(cached, "cache_clear"):
+        cached.cache_clear()
+
+
 def _worker(chunk: list[tuple[str, Any]], dpi: float | None, fd: int) -> None:  # pragma: no cover - in the child
     import pickle
+
+    _fresh_fonts()
 
     try:
         res: Any = ("ok", _render_many(chunk, dpi))

@@ -19,7 +19,9 @@ def _figs(n=4):
         fig, axes = new_figure(2, 1, sharex=True)
         for j in range(5):
             axes[0, 0].plot(np.arange(50), rng.normal(size=50).cumsum(), label=f"series {j}")
-        axes[1, 0].plot(np.arange(50), rng.normal(size=50))
+        axes[1, 0].plot(10 ** np.linspace(-3, 1, 50), 10 ** rng.uniform(-9, 1, 50))
+        axes[1, 0].set_xscale("log")   # mathtext tick labels: the fonts a fork must not share
+        axes[1, 0].set_yscale("log")
         out[f"f{k}"] = finish(fig, axes, title=f"figure {k}", footnotes=["a note under the axes"])
     return out
 
