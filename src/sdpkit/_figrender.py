@@ -85,7 +85,7 @@ def _fresh_fonts() -> None:  # pragma: no cover - in the child
     import matplotlib.font_manager as fm
     from matplotlib import mathtext
 
-    fm._get_font.cache_clear()
+    fm._get_font.cache_clear()  # type: ignore[attr-defined]  # private; matplotlib clears it at fork too
     cached = getattr(mathtext.MathTextParser, "_parse_cached", None)
     if cached is not None and hasattr(cached, "cache_clear"):
         cached.cache_clear()

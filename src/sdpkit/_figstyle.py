@@ -37,7 +37,7 @@ LINESTYLES = ("-", "--", "-.", ":")
 #: the style tuples are pairwise distinct up to this many series
 MAX_DISTINCT = len(PALETTE) * len(LINESTYLES)
 #: the exact / reference trace: black, thick, under the others
-EXACT = {"color": "k", "lw": 1.7, "zorder": 1.5}
+EXACT: dict[str, Any] = {"color": "k", "lw": 1.7, "zorder": 1.5}
 FONT = {"title": 10.0, "label": 9.0, "tick": 8.0, "legend": 7.5, "foot": 7.5}
 #: the resolution figures are laid out at, and rendered at by :func:`sdpkit._figrender.render_png`:
 #: text widths do not scale exactly with the resolution (hinting), so measure where you render
