@@ -300,6 +300,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         budget: str | None = typer.Option(None, "--budget", help="error budget for the [study], e.g. mse=1e-4 "
                                              "(replaces the file's budget)"),
         json_out: bool = typer.Option(False, "--json", help="print the list of files written (and the notes) as JSON"),
+        pdf: bool = typer.Option(False, "--pdf", help="also write report.pdf (needs a headless Chromium or Chrome)"),
     ):
         """Run a whole study from a TOML project file and write its report."""
         import json
@@ -315,7 +316,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
             overrides = {"study": {"budget": parse_budget(budget)}}
         with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
-            files = run_project(project, out, progress=prog, overrides=overrides)
+            files = run_project(project, out, progress=prog, overrides=overrides, pdf=pdf)
         try:
             secs = json.loads(Path(files["results.json"]).read_text())["sections"]
         except (KeyError, OSError, ValueError):

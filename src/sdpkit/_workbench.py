@@ -42,7 +42,7 @@ from .diagnostics import SdpkitWarning
 from .errors import ConfigError
 from .metrics import frequency_errors, step_info
 from .reference import reference
-from .report import FigureItem, Section, Table
+from .report import Answer, FigureItem, Section, Table
 from .signals import Sine, signal_from_spec, step
 from .study import TOTAL, check_method_options, method_specs, sweep
 
@@ -287,7 +287,7 @@ def workbench_sections(res, T_resp: float, T_list: float, ref_method: str = "exa
                 break
         secs.append(Section(title=f"Discrete models at T = {T_list:g} s", tables=tuple(lst_tables), data=data, key="models"))
 
-    secs.append(_sweep_section(res, ref_method, plots))
+    secs.append(_sweep_section(res, ref_method, plots, recommendation))
     chans = [c for c in res.channels if c != TOTAL]
     plan = res._plan
     for ch in chans:
@@ -303,7 +303,7 @@ def workbench_sections(res, T_resp: float, T_list: float, ref_method: str = "exa
     return secs
 
 
-def _sweep_section(res, ref_method, plots) -> Section:
+def _sweep_section(res, ref_method, plots, recommendation=None) -> Section:
     tables, figs = [], []
     rel = " (relative to the exact response's envelope)" if res.relative else ""
     for ch in res.channels:
@@ -320,10 +320,11 @@ def _sweep_section(res, ref_method, plots) -> Section:
                                             "a flag instead of a value: the model does not behave like the plant; "
                                             "'exact' / 'at round-off': at the reference's accuracy, not fitted; values in results.csv)"))
     order_rows = [(o.method, o.input, o.channel, o.index, o.describe() if o.label else o.order, o.n_points) for o in res.orders]
+    tables.append(orders_matrix(res))
     tables.append(Table(("method", "input", "channel", "index", "fitted order", "points"), order_rows,
                         caption="fitted order of accuracy: slope of log(error) against log(T), halved for squared "
                                 "indices; flagged, exact and round-off points are not fitted",
-                        export="orders"))
+                        export="orders", hidden=True))
     k = 0
     for ch in res.channels:
         for inp in res.input_labels:
@@ -333,7 +334,7 @@ def _sweep_section(res, ref_method, plots) -> Section:
                                    "spans the decades that carry information (exact and round-off points on its bottom edge)"))
             k += 1
     return Section(title="Error against sampling period", tables=tuple(tables), figures=tuple(figs),
-                   records=tuple(r.as_dict() for r in res.records),
+                   records=tuple(r.as_dict() for r in res.records), answer=sweep_answer(res, recommendation),
                    data={"orders": [o.__dict__ for o in res.orders], "relative": res.relative}, key="sweep")
 
 
@@ -422,3 +423,91 @@ def _responses_section(res, ch, chs, pairs, T_resp, ref_method, plots, suffix, f
         figs.append(FigureItem(f"pzmap{tag}", plots.plot_pzmap(ms, title=f"z-plane at T = {T_resp:g} s{suffix}", labels=labs),
                                "poles and zeros"))
     return Section(title=f"Responses at T = {T_resp:g} s{suffix}", figures=tuple(figs))
+
+
+def orders_matrix(res) -> Table:
+    """The fitted orders as a method x (input, index[, channel]) matrix (the long form is
+    orders.csv)."""
+    cols: list[tuple[str, str, str]] = list(dict.fromkeys((o.input, o.index, o.channel) for o in res.orders))
+    by = {(o.method, o.input, o.index, o.channel): o for o in res.orders}
+    multi_ch = len({c for _, _, c in cols}) > 1
+    heads = [f"{i} {x.upper()}" + (f" [{c}]" if multi_ch and c else "") for i, x, c in cols]
+    rows = []
+    for m in res.methods:
+        cells: list[Any] = [m.label]
+        for i, x, c in cols:
+            o = by.get((m.label, i, x, c))
+            cells.append("" if o is None else (o.describe() if o.label else (o.order if math.isfinite(o.order) else "n/a")))
+        rows.append(tuple(cells))
+    return Table(("method", *heads), rows,
+                 caption="fitted order of accuracy per input and index: slope of log(error) against log(T), halved "
+                         "for squared indices; flagged, exact and round-off points are not fitted (points per fit: orders.csv)")
+
+
+def _answer_channel(res) -> str:
+    return TOTAL if TOTAL in res.channels else res.channels[0]
+
+
+def sweep_answer(res, rec=None) -> Answer:
+    """The workbench's Summary entry: the best method per input at each frame rate studied,
+    the budget's answer where one was given, and what was flagged and why."""
+    ch = _answer_channel(res)
+    idx = res.indices[0]
+    Ts = list(res.periods)
+    labels = [m.label for m in res.methods]
+    loop = res.loop is not None
+    what = "the closed loop" if loop else (res.system.name or "the system")
+    q = (f"Which method follows {what} best, for each input, at the frame rates studied "
+         f"(T = {min(Ts):.4g} to {max(Ts):.4g} s, {1 / max(Ts):.3g} to {1 / min(Ts):.3g} Hz; index {idx.upper()}"
+         + (", all channels together" if ch == TOTAL else (f", channel {ch}" if ch else "")) + ")?")
+    best: dict[str, list[str | None]] = {}
+    rows = []
+    for inp in res.input_labels:
+        tab = res.table(inp, idx, ch)
+        ok = res.stable_table(inp, ch) & (res.flag_table(inp, ch) == "")
+        col: list[str | None] = []
+        for j in range(len(Ts)):
+            v = np.where(ok[:, j] & np.isfinite(tab[:, j]), tab[:, j], np.inf)
+            col.append(labels[int(np.argmin(v))] if np.isfinite(v).any() else None)
+        best[inp] = col
+    for j, T in enumerate(Ts):
+        cells: list[Any] = [f"{T:.4g}", f"{1 / T:.4g}"]
+        for inp in res.input_labels:
+            b = best[inp][j]
+            cells.append("none usable" if b is None else f"{b} ({res.value(b, T, inp, idx, ch):.3g})")
+        rows.append(tuple(cells))
+    tab = Table(("T (s)", "frame rate (Hz)", *[f"best for {i}" for i in res.input_labels]), rows,
+                caption=f"the method with the lowest {idx.upper()} at each period (its value in brackets); "
+                        "flagged models are not considered")
+    parts = []
+    for inp in res.input_labels:
+        col = [b for b in best[inp] if b is not None]
+        if not col:
+            parts.append(f"{inp}: no usable model")
+            continue
+        top = max(dict.fromkeys(col), key=col.count)
+        last = best[inp][-1]
+        s = f"{inp}: {top} at {col.count(top)} of {len(Ts)} frame rates"
+        if last is not None and last != top:
+            s += f" ({last} at the largest T)"
+        parts.append(s)
+    text = "Best " + idx.upper() + " per input: " + "; ".join(parts) + "."
+    if rec is not None:
+        text += "\n\n" + rec.summary()
+    return Answer(question=q, answer=text, table=tab, flagged=tuple(_flagged(res, ch)),
+                  kind="Closed-loop study" if loop else "LTI workbench sweep")
+
+
+def _flagged(res, ch) -> list[str]:
+    out = []
+    why: dict[tuple[str, float], str] = {}
+    for r in res.records:
+        if r.channel == ch and r.flag and (r.method, r.T) not in why:
+            why[(r.method, r.T)] = r.flag + (f" ({r.note})" if r.note else "")
+    for m in res.methods:
+        bad = [(T, why[(m.label, T)]) for T in res.periods if (m.label, T) in why]
+        if bad:
+            reasons = list(dict.fromkeys(w for _, w in bad))
+            out.append(f"{m.label} at T = {', '.join(f'{T:.4g}' for T, _ in bad)} s: {'; '.join(reasons[:2])}"
+                       + (f" (and {len(reasons) - 2} more)" if len(reasons) > 2 else ""))
+    return out

@@ -201,14 +201,20 @@ def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Ma
 
 
 def run_project(path: str | Path, out_dir: str | Path, progress=None,
-                overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Path]:
+                overrides: Mapping[str, Mapping[str, Any]] | None = None, pdf: bool = False) -> dict[str, Path]:
     """Run a project file and write its report into ``out_dir``; returns the files written.
 
     All computation happens before the first file is written: a failing study leaves an
-    existing report untouched (and a bad ``out_dir`` is refused before any work).
+    existing report untouched (and a bad ``out_dir``, or ``pdf=True`` without a headless
+    Chromium, is refused before any work). ``pdf``: also write ``report.pdf``.
     """
     from ._io import check_out_path
 
     check_out_path(out_dir, folder=True)
+    if pdf:
+        from .report._pdf import NO_BROWSER, PdfError, find_browser
+
+        if find_browser() is None:
+            raise PdfError(NO_BROWSER)
     title, sections = project_sections(path, progress=progress, overrides=overrides)
-    return write_report(out_dir, title, sections, extra={"project": str(Path(path))})
+    return write_report(out_dir, title, sections, extra={"project": str(Path(path))}, pdf=pdf)

@@ -6,9 +6,17 @@ study kind (the LTI workbench, FO/TD designs, ARSO, word-length studies) produce
 and swaps it in, so an existing report is never mixed with a new one or lost on a failure.
 CSV text cells that a spreadsheet would run as a formula are neutralized (:func:`csv_cell`).
 
+The page (:mod:`._html`) answers first: a Summary of every section's :class:`Answer`
+(question, answer, answer table, what was flagged), then each section's text, figures and
+tables. Figures are interactive plotly figures read off the matplotlib figures
+(:mod:`._plotly`, plotly.js embedded once, offline) when plotly is installed; the PNGs are
+written either way. ``pdf=True`` also prints the page to ``report.pdf`` with a headless
+Chromium (:mod:`._pdf`).
+
 Files written into ``out_dir``:
 
-- ``report.html``: self-contained (plots embedded as base64 PNG);
+- ``report.html``: self-contained (interactive figures, or PNGs embedded as base64);
+- ``report.pdf`` when asked for;
 - one PNG per figure (``<figure name>.png``);
 - ``results.json``: every section's ``data`` under its key, plus the tidy records;
 - ``results.csv``: the tidy records (one row per measurement);
@@ -17,9 +25,7 @@ Files written into ``out_dir``:
 
 from __future__ import annotations
 
-import base64
 import csv
-import html
 import io
 import json
 import math
@@ -29,19 +35,24 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ._io import atomic_write_text, check_out_path, write_folder
+from .._io import atomic_write_text, check_out_path, write_folder
 
-__all__ = ["Table", "FigureItem", "Section", "write_report", "render_html", "to_jsonable"]
+from ._tables import fmt_cell as _fmt
+
+__all__ = ["Table", "FigureItem", "Section", "Answer", "write_report", "render_html", "to_jsonable", "csv_cell",
+           "write_json"]
 
 
 @dataclass(frozen=True)
 class Table:
-    """A table: column names and rows (sequences of cells). ``export`` names a CSV file."""
+    """A table: column names and rows (sequences of cells). ``export`` names a CSV file;
+    ``hidden``: exported only, not shown on the page (e.g. the long form of a matrix shown)."""
 
     columns: tuple[str, ...]
     rows: tuple[tuple[Any, ...], ...]
     caption: str = ""
     export: str | None = None
+    hidden: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "columns", tuple(self.columns))
@@ -67,12 +78,31 @@ class FigureItem:
 
 
 @dataclass(frozen=True)
+class Answer:
+    """What a study asked and what it found, shown in the report's Summary at the top.
+
+    ``kind`` names the study ("LTI workbench sweep", "FO design", ...); ``answer`` is plain
+    text (its first paragraph in bold); ``table`` an optional answer table; ``flagged``
+    one line per method or point left out of the answer and why."""
+
+    question: str
+    answer: str
+    table: Table | None = None
+    flagged: tuple[str, ...] = ()
+    kind: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "flagged", tuple(str(f) for f in self.flagged))
+
+
+@dataclass(frozen=True)
 class Section:
     """One part of a report.
 
     ``text`` is plain text; blank lines separate paragraphs (it is HTML-escaped).
     ``data`` goes into ``results.json`` under ``key`` (default: the title).
     ``records`` are tidy rows (dicts with the same keys) appended to ``results.csv``.
+    ``answer``: the section's entry in the Summary (:class:`Answer`).
     """
 
     title: str
@@ -82,6 +112,7 @@ class Section:
     data: Mapping[str, Any] = field(default_factory=dict)
     records: tuple[Mapping[str, Any], ...] = ()
     key: str | None = None
+    answer: Answer | None = None
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -110,25 +141,6 @@ def to_jsonable(obj: Any) -> Any:
     return str(obj)
 
 
-def _fmt(cell: Any) -> str:
-    if isinstance(cell, bool) or cell is None:
-        return "" if cell is None else str(cell)
-    if isinstance(cell, int):
-        return str(cell)
-    if isinstance(cell, float):
-        if not math.isfinite(cell):
-            return "unstable" if math.isinf(cell) else "n/a"
-        return f"{cell:.6g}"
-    try:
-        import numpy as np
-
-        if isinstance(cell, np.generic):
-            return _fmt(cell.item())
-    except ImportError:  # pragma: no cover
-        pass
-    return str(cell)
-
-
 def _png(fig: Any) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
@@ -141,51 +153,22 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-_CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
-h1{border-bottom:2px solid #446;padding-bottom:.2em}h2{margin-top:2em;color:#335}
-.tw{overflow-x:auto;max-width:100%;margin:1em 0}table{border-collapse:collapse;font-size:.85em}th,td{border:1px solid #bbc;padding:.2em .5em;text-align:right;white-space:nowrap}
-th{background:#eef}td:first-child,th:first-child{text-align:left}caption{caption-side:top;text-align:left;font-style:italic;padding:.3em 0}
-figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-style:italic;color:#555}
-.meta{color:#666;font-size:.85em}nav ul{columns:2}
-"""
+def render_html(title: str, sections: Sequence[Section], pngs: Mapping[str, bytes], meta: str = "",
+                specs: Mapping[str, str] | None = None, plotly_js: str | None = None) -> str:
+    """Render the report as one self-contained HTML page (see :mod:`sdpkit.report._html`)."""
+    from ._html import render_page
+
+    return render_page(title, sections, pngs, meta=meta, specs=specs, plotly_js=plotly_js)
 
 
-def render_html(title: str, sections: Sequence[Section], pngs: Mapping[str, bytes], meta: str = "") -> str:
-    """Render the report as one self-contained HTML page."""
-    out = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>{html.escape(title)}</h1>",
-    ]
-    if meta:
-        out.append(f'<p class="meta">{html.escape(meta)}</p>')
-    out.append("<nav><ul>")
-    for i, s in enumerate(sections):
-        out.append(f'<li><a href="#s{i}">{html.escape(s.title)}</a></li>')
-    out.append("</ul></nav>")
-    for i, s in enumerate(sections):
-        out.append(f'<section id="s{i}"><h2>{html.escape(s.title)}</h2>')
-        for para in [p.strip() for p in s.text.split("\n\n") if p.strip()]:
-            out.append(f"<p>{html.escape(para)}</p>")
-        for t in s.tables:
-            out.append('<div class="tw"><table>')
-            if t.caption:
-                out.append(f"<caption>{html.escape(t.caption)}</caption>")
-            out.append("<tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in t.columns) + "</tr>")
-            for r in t.rows:
-                out.append("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in r) + "</tr>")
-            out.append("</table></div>")
-        for f in s.figures:
-            b64 = base64.b64encode(pngs[f.name]).decode("ascii")
-            out.append(
-                f'<figure><img alt="{html.escape(f.caption or f.name)}" src="data:image/png;base64,{b64}">'
-                f"<figcaption>{html.escape(f.caption)} ({html.escape(f.name)}.png)</figcaption></figure>"
-            )
-        out.append("</section>")
-    out.append("</body></html>")
-    return "\n".join(out)
+def figure_specs(sections: Sequence[Section]) -> tuple[dict[str, str] | None, str | None]:
+    """(figure name -> plotly spec JSON, plotly.js source), or (None, None) without plotly."""
+    from ._plotly import figure_spec, plotly_js, plotly_missing, spec_json
+
+    if plotly_missing() is not None:
+        return None, None
+    specs = {f.name: spec_json(figure_spec(f.figure)) for s in sections for f in s.figures}
+    return specs, (plotly_js() if specs else None)
 
 
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
@@ -223,8 +206,15 @@ def write_report(
     sections: Sequence[Section],
     *,
     extra: Mapping[str, Any] | None = None,
+    interactive: bool = True,
+    pdf: bool = False,
 ) -> dict[str, Path]:
     """Render ``sections`` and write the report files into ``out_dir``.
+
+    ``interactive``: plotly figures in the page when plotly is installed (else the PNGs are
+    embedded); ``pdf``: also ``report.pdf``, printed by a headless Chromium (a
+    :class:`sdpkit.report._pdf.PdfError` naming how to get one, before anything is
+    rendered, when there is none).
 
     Everything (figures, HTML, JSON, CSV) is rendered in memory, written into a staging
     folder beside ``out_dir`` and swapped in (:func:`sdpkit._io.write_folder`): ``out_dir``
@@ -236,6 +226,12 @@ def write_report(
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ValueError(f"figure names must be unique in a report; repeated: {sorted(dup)}")
+    if pdf:
+        from ._pdf import NO_BROWSER, PdfError, find_browser
+
+        if find_browser() is None:
+            raise PdfError(NO_BROWSER)
+    specs, js = figure_specs(sections) if interactive else (None, None)
     pngs = {f.name: _png(f.figure) for s in sections for f in s.figures}
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     try:
@@ -244,7 +240,7 @@ def write_report(
         ver = version("sdpkit")
     except Exception:  # pragma: no cover
         ver = "unknown"
-    page = render_html(title, sections, pngs, meta=f"sdpkit {ver}, generated {stamp}")
+    page = render_html(title, sections, pngs, meta=f"sdpkit {ver}, generated {stamp}", specs=specs, plotly_js=js)
 
     records = [dict(r) for s in sections for r in s.records]
     columns: list[str] = []
@@ -254,6 +250,8 @@ def write_report(
                 columns.append(k)
     files: dict[str, bytes] = {}
     files["report.html"] = page.encode("utf-8")
+    if pdf:
+        files["report.pdf"] = _pdf_bytes(files["report.html"])
     payload = {"title": title, "sections": {}, "records": to_jsonable(records)}
     for s in sections:
         if s.data:
@@ -273,6 +271,17 @@ def write_report(
         files[f"{n}.png"] = b
 
     return write_folder(out_dir, files)
+
+
+def _pdf_bytes(page: bytes) -> bytes:
+    import tempfile
+
+    from ._pdf import html_to_pdf
+
+    with tempfile.TemporaryDirectory(prefix="sdpkit-report-") as tmp:
+        p = Path(tmp) / "report.html"
+        p.write_bytes(page)
+        return html_to_pdf(p)
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
