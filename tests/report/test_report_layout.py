@@ -1,0 +1,210 @@
+"""The report page without a browser: answer first, tables split (nothing clipped), orders
+as a matrix, interactive figures read back from the matplotlib figures, umask, atomicity,
+the PDF's one-line error."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+import sdpkit as sd
+from sdpkit.report import Answer, FigureItem, Section, Table, write_report
+from sdpkit.report._html import page_width_estimate
+from sdpkit.report._plotly import figure_spec, plotly_missing
+from sdpkit.report._tables import TABLE_PX, fmt_cell, key_columns, split_table
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+
+def _fig(seed=0, log=False, two=False):
+    rng = np.random.default_rng(seed)
+    fig = Figure(figsize=(7.5, 4.5), layout="constrained")
+    axs = fig.subplots(2, 1, sharex=True) if two else [fig.subplots()]
+    x = np.linspace(0.01, 1, 50)
+    for k in range(3):
+        y = np.exp(rng.normal(size=50)) if log else rng.normal(size=50)
+        axs[0].plot(x, y, label=f"m{k} (T = 0.1 s)")
+        if two:
+            axs[1].plot(x, y - 1, label=f"m{k}")
+    if log:
+        axs[0].set_xscale("log")
+        axs[0].set_yscale("log")
+    axs[0].set_title("title")
+    axs[0].legend()
+    return fig
+
+
+def _wide(n=30):
+    rng = np.random.default_rng(1)
+    cols = ("method", *[f"T={0.01 * (k + 1):.4g}" for k in range(n)])
+    rows = [(f"method-{i}", *[float(v) for v in rng.normal(size=n) * 1e-5]) for i in range(6)]
+    return Table(cols, rows, caption="wide")
+
+
+def test_wide_table_split_repeats_keys_and_keeps_every_column():
+    t = _wide()
+    text = [[fmt_cell(c) for c in r] for r in t.rows]
+    groups = split_table(t.columns, text, key_columns(t.columns, t.rows))
+    assert len(groups) > 1
+    assert all(g[0] == 0 for g in groups)  # the key column repeats
+    assert sorted({j for g in groups for j in g}) == list(range(len(t.columns)))
+    assert page_width_estimate(t) <= TABLE_PX
+    page = _page([Section("s", tables=(t,))])
+    assert page.count("<th>method</th>") == len(groups)
+    for c in t.columns[1:]:
+        assert f"<th>{c}</th>" in page
+
+
+def test_key_columns():
+    assert key_columns(("method", "", "a"), [("x", "num", 1.0)]) == 2
+    assert key_columns(("T", "a"), [(0.1, 1.0)]) == 1
+
+
+def _page(sections, **kw):
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        write_report(d, "t", sections, **kw)
+        with open(os.path.join(d, "report.html"), encoding="utf-8") as fh:
+            return fh.read()
+
+
+def test_summary_first_then_figures_then_tables():
+    ans = Answer("which?", "this one.\n\nmore.", table=Table(("a", "b"), [("x", 1.0)]), flagged=("m: unstable",), kind="K")
+    secs = [Section("first", text="p"), Section("study", text="t", tables=(Table(("a",), [("1",)]),),
+                                                figures=(FigureItem("f1", _fig()),), answer=ans)]
+    page = _page(secs)
+    i_sum = page.index('<h2>Summary</h2>')
+    assert i_sum < page.index("<h2>first</h2>") < page.index("<h2>study</h2>")
+    assert "Question: which?" in page and "Answer: this one." in page and "<li>m: unstable</li>" in page
+    sec = page[page.index("<h2>study</h2>"):]
+    assert sec.index('class="plt"') < sec.index("<table>")
+
+
+@pytest.mark.skipif(plotly_missing() is not None, reason="plotly not installed")
+def test_plotly_embedded_once_and_offline():
+    import plotly
+
+    secs = [Section(f"s{i}", figures=(FigureItem(f"f{i}", _fig(i)),)) for i in range(3)]
+    page = _page(secs)
+    js = open(os.path.join(os.path.dirname(plotly.__file__), "package_data", "plotly.min.js"), encoding="utf-8").read()
+    head = js[:200]
+    assert page.count(head) == 1
+    assert page.count('class="plt"') == 3
+    assert "<script src=" not in page and "cdn" not in page.split(head)[0].lower()
+    assert "<img alt=" not in page
+
+
+def test_static_fallback_embeds_pngs():
+    page = _page([Section("s", figures=(FigureItem("f", _fig()),))], interactive=False)
+    assert page.count("data:image/png;base64,") == 1 and "Plotly.newPlot" not in page
+
+
+def test_figure_spec_reads_the_data_back():
+    fig = _fig(3, log=True, two=True)
+    spec = figure_spec(fig)
+    lines = fig.axes[0].get_lines()
+    assert len(spec["data"]) == 6
+    for ln, tr in zip(lines, spec["data"][:3]):
+        np.testing.assert_allclose(tr["x"], ln.get_xdata(), rtol=1e-6)
+        np.testing.assert_allclose(tr["y"], ln.get_ydata(), rtol=1e-6)
+    lay = spec["layout"]
+    assert lay["xaxis"]["type"] == "log" and lay["yaxis"]["type"] == "log"
+    lo, hi = fig.axes[0].get_ylim()
+    np.testing.assert_allclose(lay["yaxis"]["range"], [math.log10(lo), math.log10(hi)], rtol=1e-9)
+    # the lower panel's "m0" joins the upper panel's "m0 (T = 0.1 s)": one legend entry toggles both
+    top, bottom = spec["data"][0], spec["data"][3]
+    assert top["legendgroup"] == bottom["legendgroup"] and top["showlegend"] and not bottom["showlegend"]
+    assert lay["yaxis2"]["domain"][1] <= lay["yaxis"]["domain"][0]
+
+
+def test_figure_spec_gaps_twins_and_steps():
+    fig = Figure()
+    ax = fig.subplots()
+    ax.step([0, 1, 2], [1.0, np.nan, np.inf], where="post", label="a")
+    ax.twinx().plot([0, 1], [5, 6], "o", label="b")
+    spec = figure_spec(fig)
+    a, b = spec["data"]
+    assert a["y"] == [1.0, None, None] and a["line"]["shape"] == "hv"
+    assert b["mode"] == "markers" and spec["layout"]["yaxis2"]["overlaying"] == "y"
+    json.dumps(spec, allow_nan=False)
+
+
+def test_files_respect_the_umask_and_stay_atomic(tmp_path):
+    out = tmp_path / "r"
+    old = os.umask(0o022)
+    try:
+        write_report(out, "t", [Section("s", figures=(FigureItem("f", _fig()),))])
+    finally:
+        os.umask(old)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir() if not p.name.startswith(".")}
+    assert modes and set(modes.values()) == {0o644}, modes
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    class Bad(Figure):
+        def savefig(self, *a, **k):
+            raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        write_report(out, "t2", [Section("s", figures=(FigureItem("g", Bad()),))])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    old = os.umask(0o077)
+    try:
+        write_report(tmp_path / "p", "t", [Section("s")])
+    finally:
+        os.umask(old)
+    assert {p.stat().st_mode & 0o777 for p in (tmp_path / "p").iterdir()} == {0o600}
+
+
+def test_pdf_without_a_browser_is_one_line_and_writes_nothing(tmp_path):
+    env = {**os.environ, "SDPKIT_CHROMIUM": str(tmp_path / "no-such-browser")}
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "sdpkit.cli", "run", "examples/first_order.toml", "--out", str(out), "--pdf"],
+                       capture_output=True, text=True, env=env, cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))),
+                       timeout=120)
+    assert p.returncode == 2, p.stderr
+    err = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("error: --pdf needs a headless Chromium") and "apt-get install chromium" in err[0]
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def small_sweep():
+    s = sd.tf([1.0], [1.0, 1.2, 1.0])
+    return sd.sweep(s, ["zoh", "tustin", "ab2", "rk4"], [0.05, 0.1, 0.2, 0.8, 1.6], [sd.step(), sd.sine(1.0, 1.0)],
+                    indices=["mse", "max"], t_final=10.0)
+
+
+def test_orders_matrix_and_answer_against_the_records(small_sweep):
+    from sdpkit._workbench import orders_matrix, sweep_answer
+
+    res = small_sweep
+    m = orders_matrix(res)
+    assert len(m.rows) == len(res.methods) and len(m.columns) == 1 + len(res.input_labels) * len(res.indices)
+    for o in res.orders:
+        j = m.columns.index(f"{o.input} {o.index.upper()}")
+        i = [r[0] for r in m.rows].index(o.method)
+        cell = m.rows[i][j]
+        assert cell == (o.describe() if o.label else (o.order if math.isfinite(o.order) else "n/a"))
+    a = sweep_answer(res)
+    # the best method per (input, T), found independently from the records
+    for r_i, T in enumerate(res.periods):
+        for k, inp in enumerate(res.input_labels):
+            cand = [(r.value, r.method) for r in res.records
+                    if r.T == T and r.input == inp and r.index == "mse" and r.stable and not r.flag and math.isfinite(r.value)]
+            cell = a.table.rows[r_i][2 + k]
+            if cand:
+                assert cell.split(" (")[0] == min(cand)[1]
+            else:
+                assert cell == "none usable"
+    flagged = {r.method for r in res.records if r.flag}
+    assert {f.split(" at T")[0] for f in a.flagged} == flagged
+    assert re.match(r"Best MSE per input: ", a.answer)
