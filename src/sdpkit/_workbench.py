@@ -474,7 +474,11 @@ def sweep_answer(res, rec=None) -> Answer:
         cells: list[Any] = [f"{T:.4g}", f"{1 / T:.4g}"]
         for inp in res.input_labels:
             b = best[inp][j]
-            cells.append("none usable" if b is None else f"{b} ({res.value(b, T, inp, idx, ch):.3g})")
+            if b is None:
+                cells.append("none usable")
+                continue
+            lev = res.level_table(inp, idx, ch)[labels.index(b), j]
+            cells.append(f"{b} ({lev or format(res.value(b, T, inp, idx, ch), '.3g')})")
         rows.append(tuple(cells))
     tab = Table(("T (s)", "frame rate (Hz)", *[f"best for {i}" for i in res.input_labels]), rows,
                 caption=f"the method with the lowest {idx.upper()} at each period (its value in brackets); "

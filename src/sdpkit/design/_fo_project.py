@@ -40,7 +40,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..methods import discretize
-from ..report import FigureItem, Section, Table
+from ..report import Answer, FigureItem, Section, Table
 from ..signals import signal_from_spec
 from ..study import method_specs
 from . import _plots_fo as plots
@@ -239,4 +239,36 @@ def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
         data["run_at"] = off_data
     return [Section(title="Frequency-domain optimal models (FO)", text=text,
                     tables=(design_table, ferr_table, td_table, *off_tables), figures=tuple(figs),
-                    data=data, records=tuple(records), key="design.fo")]
+                    data=data, records=tuple(records), key="design.fo",
+                    answer=_fo_answer(sys, T, ferr_rows, recs, in_labels, indices, [lab for lab, _, _ in results]))]
+
+
+def _fo_answer(sys, T, ferr_rows, recs, in_labels, indices, designs) -> Answer:
+    """The FO study's Summary entry: the model closest in frequency and per input in time."""
+    import math
+
+    idx = indices[0]
+    unstable = {x.label for x in recs if not x.stable}
+    fin = [(e, lab) for lab, e in ferr_rows if math.isfinite(e) and lab not in unstable]
+    rows = []
+    for lab, e in ferr_rows:
+        cells = [lab, e]
+        for inp in in_labels:
+            rr = next((x for x in recs if x.label == lab and x.input == inp), None)
+            cells.append(rr.errors[idx] if rr is not None else None)
+        rows.append(tuple(cells))
+    parts = []
+    if fin:
+        parts.append(f"closest in frequency: {min(fin)[1]} (E = {min(fin)[0]:.3g})")
+    for inp in in_labels:
+        c = [(x.errors[idx], x.label) for x in recs if x.input == inp and x.stable and math.isfinite(x.errors[idx])]
+        if c:
+            parts.append(f"lowest {idx.upper()} for {inp}: {min(c)[1]} ({min(c)[0]:.3g})")
+    return Answer(
+        question=f"Which discrete model of {sys.name or 'the system'} at T = {T:g} s ({1 / T:.4g} Hz) is closest to "
+                 f"it: the FO designs ({', '.join(designs)}) or the classical methods?",
+        answer=("; ".join(parts) + ".") if parts else "No model gave a finite error.",
+        table=Table(("model", "E (frequency)", *[f"{idx.upper()} ({i})" for i in in_labels]), rows,
+                    caption=f"frequency-domain error E over the design grid and time-domain {idx.upper()} at T = {T:g} s"),
+        flagged=tuple(f"{lab}: unstable model (its errors are not compared)" for lab in sorted(unstable)),
+        kind="FO design (frequency-domain optimal)")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from typing import Any, Mapping
 
-from ..report import FigureItem, Section, Table
+from ..report import Answer, FigureItem, Section, Table
 from .td import CRITERIA, Ranking, TDResult, Zone, ranking, td, zone
 
 __all__ = ["plot_zone", "td_section", "ranking_section", "project_section", "TD_KEYS"]
@@ -90,7 +90,30 @@ def td_section(result: TDResult, title: str | None = None, figure_prefix: str = 
                     for d in result.designs for inp, errs in d.errors.items())
     return Section(title=title or f"Time-domain design ({result.criterion})", text=text, tables=tables,
                    figures=tuple(figs), data=data, records=records,
-                   key=f"{figure_prefix}-{result.criterion}")
+                   key=f"{figure_prefix}-{result.criterion}", answer=td_answer(result))
+
+
+def td_answer(result: TDResult) -> Answer:
+    """The TD study's Summary entry: which design to use on every input class, and why."""
+    import numpy as np
+
+    best = result.choose()
+    X = result.cross("max_error")
+    i = list(result.designs).index(best)
+    b = np.min(X, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        worst = float(np.max(np.where(b > 0, X[i] / np.where(b > 0, b, 1.0), 1.0)))
+    flagged = tuple(f"designed for {d.label}: unstable (max |pole| {float(d.spectral_radius):.4g})"
+                    for d in result.designs if not float(d.spectral_radius) < 1.0)
+    per = "; ".join(f"on {c}: {float(X[i][k]):.3g}" for k, c in enumerate(result.class_labels))
+    return Answer(
+        question=(f"Which {result.criterion} time-domain design at T = {result.T:g} s ({1 / result.T:.4g} Hz) keeps "
+                  f"{result.system.name or 'the system'}'s response closest on every input class?"),
+        answer=(f"The design for {best.label}: the smallest worst-case ratio of its max error to each class's best "
+                + (f"({worst:.3g}); " if worst < 1e3 else "(the prototypes are exact on their own class, so the ratios "
+                   "are large for every design); ")
+                + f"its max errors: {per}."),
+        table=cross_table(result, "max_error"), flagged=flagged, kind=f"TD design ({result.criterion})")
 
 
 def ranking_section(rank: Ranking, title: str = "Methods ranked (MSE, MAE, max)", key: str = "td-ranking") -> Section:

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-from ..report import FigureItem, Section, Table
+from ..report import Answer, FigureItem, Section, Table
 
 __all__ = ["project_section", "PROJECT_KEYS", "settings_from_table"]
 
@@ -244,4 +244,36 @@ def sections_from_study(study, model, comparisons=()) -> list[Section]:
             records.append({"study": "arso", "method": lab, "maneuver": man, "T": TT, "state": s,
                             "J": float(p.J[i]), "percent_of_range": float(p.percent[i])})
     return [Section(title=f"ARSO: {study.model_name}", text=text, tables=tuple(tables), figures=figs, data=data,
-                    records=tuple(records), key="nonlinear")]
+                    records=tuple(records), key="nonlinear", answer=arso_answer(study))]
+
+
+def arso_answer(study) -> Answer:
+    """The ARSO study's Summary entry: which operator integrates the model best, state by state."""
+    import math
+
+    m1 = study.maneuvers[0]
+    cols, rows = study.table_1_1()
+    methods = list(cols[3:])
+    wins: dict[str, int] = {}
+    per = []
+    for r in rows:
+        vals = [(float(v), methods[k]) for k, v in enumerate(r[3:]) if isinstance(v, (int, float)) and math.isfinite(v)]
+        if vals:
+            b = min(vals)[1]
+            wins[b] = wins.get(b, 0) + 1
+            per.append(f"{r[1]}: {b.split(' (')[0]}")
+    order = sorted(wins, key=lambda m: -wins[m])
+    head = (f"{order[0].split(' (')[0]} has the lowest RMS error on {wins[order[0]]} of {len(rows)} states"
+            if order else "no method completed the maneuver")
+    flagged = tuple(f"{s.method} at T = {s.T:g} s: " + ("linearly unstable at trim" if not s.linear_stable else "")
+                    + ("; " if not s.linear_stable and not s.completed else "")
+                    + ("" if s.completed else f"simulation aborted ({s.reason})")
+                    for s in study.stability if not (s.linear_stable and s.completed))
+    return Answer(
+        question=(f"Which integration operator simulates {study.model_name} on maneuver {m1!r} at T = {study.T:g} s "
+                  f"({1 / study.T:.4g} Hz) closest to the reference: the ARSO-optimized coefficients, the classical "
+                  "multistep formulas, or the comparison methods?"),
+        answer=head + ("." if not per else f" ({'; '.join(per)})."),
+        table=Table(tuple(cols), tuple(tuple(r) for r in rows),
+                    caption=f"RMS error J of each state, maneuver {m1!r} (Table 1.1)"),
+        flagged=flagged, kind="ARSO (nonlinear simulation)")

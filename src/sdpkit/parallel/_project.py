@@ -37,7 +37,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from ..report import FigureItem, Section, Table
+from ..report import Answer, FigureItem, Section, Table
 from ._study import ParallelStudy, StudyCase, parallel_study
 from ._system import linear_system, model_system, with_feedback
 
@@ -193,9 +193,19 @@ def study_sections(study: ParallelStudy) -> list[Section]:
     records = tuple({"study": "parallel", **{k: v for k, v in c.to_dict().items()
                                              if k not in ("state_error", "blocks", "predicted_frame_s", "rates")},
                      **{f"predicted_{p}": c.predicted_s[p] for p in procs}} for c in study.configs)
+    rt_none = [c for c in dict.fromkeys(x.case for x in study.configs) if c not in {b.case for b in study.best}]
+    answer = Answer(
+        question=(f"How many {study.target} processors in parallel run each case in real time (T <= "
+                  f"{study.frame_budget:g} s) within the error budget {study.error_budget:g}, and with which method "
+                  "and coupling?"),
+        answer=("; ".join(f"{b.case}: {b.method} on {b.P} processor{'s' if b.P != 1 else ''}, {b.scheme} coupling, "
+                          f"{b.format}, T = {b.T:g} s (error {b.error:.3g})" for b in study.best) or
+                "No configuration meets both budgets.") + ".",
+        table=best, flagged=tuple(f"{c}: no configuration meets both budgets" for c in rt_none),
+        kind="Parallel processors")
     return [Section(title="Parallel processors: partitioned simulation", text="\n\n".join(text),
                     tables=(ans, best, cfg), figures=tuple(figs), data=study.to_dict(), records=records,
-                    key="parallel")]
+                    key="parallel", answer=answer)]
 
 
 def project_section(table: Mapping[str, Any], ctx) -> list[Section]:

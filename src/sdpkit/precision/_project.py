@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..report import FigureItem, Section, Table
+from ..report import Answer, FigureItem, Section, Table
 from ._study import WordLengthStudy, wordlength_study
 
 __all__ = ["project_section", "study_from_table", "study_sections"]
@@ -196,8 +196,33 @@ def study_sections(study: WordLengthStudy) -> list[Section]:
             data=data,
             records=records,
             key="wordlength",
+            answer=_answer(study),
         )
     ]
+
+
+def _answer(study: WordLengthStudy) -> Answer:
+    """The word-length study's Summary entry: the best sampling period per format, and the claim."""
+    rows = tuple((o.method, o.format, o.rounding, o.T_opt, 1.0 / o.T_opt, o.error,
+                  "yes" if o.interior else "no (at the range end)") for o in study.optimum)
+    best = min(study.optimum, key=lambda o: o.error) if study.optimum else None
+    text = ("No configuration was simulated." if best is None else
+            f"Least total error: {best.method} in {best.format} ({best.rounding}) at T = {best.T_opt:.4g} s "
+            f"({1.0 / best.T_opt:.4g} Hz), error {best.error:.3g}. Shorter periods add round-off, longer ones "
+            "truncation: each format's optimum is in the table.")
+    if study.claim is not None:
+        cl = study.claim
+        text += (f"\n\nThe report's claim: {cl.fast.method} in {cl.fast.format} at T = {cl.fast.T:g} s against "
+                 f"{cl.slow.method} in {cl.slow.format} at T = {cl.slow.T:g} s gives an error ratio slow / fast of "
+                 f"{cl.ratio:.3g} (the report: almost 100).")
+    flagged = tuple(f"{o.method} in {o.format} ({o.rounding}): the least error is at the end of the T range "
+                    f"(T = {o.T_opt:.4g} s), the optimum may lie outside it" for o in study.optimum if not o.interior)
+    return Answer(question=("Which sampling period gives the least error for each arithmetic (word length and "
+                            "rounding), where round-off and truncation balance?"),
+                  answer=text,
+                  table=Table(("method", "format", "rounding", "T_opt (s)", "1/T_opt (Hz)", "total error",
+                               "minimum in range"), rows, caption="least total error per configuration"),
+                  flagged=flagged, kind="Word length (finite precision)")
 
 
 def project_section(table: Mapping[str, Any], ctx) -> list[Section]:

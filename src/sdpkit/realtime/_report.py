@@ -41,19 +41,27 @@ def _table(summary: dict):
 
 
 def run_section(run: Any):
-    from ..report import FigureItem, Section
+    from ..report import Answer, FigureItem, Section
 
     s = run.summary()
+    ok = run.overruns == 0
+    answer = Answer(
+        question=f"Does {run.name} keep real time at {s['frame_rate_hz']:g} Hz ({run.frame_s * 1e3:g} ms frames) on this machine?",
+        answer=(f"{'Yes' if ok else 'No'}: {run.overruns} overruns in {run.frames} frames; compute time p99.9 "
+                f"{s.get('compute_p999_us', float('nan')):.4g} us, start lateness p99.9 {s.get('lateness_p999_us', float('nan')):.4g} us"
+                f" ({'SCHED_FIFO' if run.sched_fifo else 'normal scheduler: other jobs can delay frames'})."),
+        flagged=() if ok else (f"{run.overruns} frames overran their {run.frame_s * 1e3:g} ms slot",),
+        kind="Real-time run")
     text = (f"{run.name} ({run.arith}) ran {run.frames} frames at {s['frame_rate_hz']:g} Hz on CLOCK_MONOTONIC with "
             "absolute-time sleeps; compute time and lateness were measured in the C loop. " + " ".join(run.notes))
     return Section("Real-time run", text=text, tables=(_table(s),),
                    figures=(FigureItem(f"{run.name}_realtime_histogram", histogram_figure(run),
                                        "compute time and start lateness per frame"),),
-                   data=s, key="realtime")
+                   data=s, key="realtime", answer=answer)
 
 
 def calibration_section(cal: Any):
-    from ..report import Section, Table
+    from ..report import Answer, Section, Table
 
     s = cal.summary()
     rows = [("highest sustainable frame rate (Hz)", cal.rate_hz), ("shortest frame (s)", cal.frame_min_s),
@@ -61,5 +69,9 @@ def calibration_section(cal: Any):
     if cal.check:
         rows.append(("overruns in the check run", cal.check["overruns"]))
     text = ("frame >= (p99.9 compute + p99.9 wake-up lateness) x (1 + margin). " + " ".join(cal.notes))
+    answer = Answer(question="What is the highest frame rate this machine sustains for the exported model?",
+                    answer=f"{cal.rate_hz:.4g} Hz (frames of {cal.frame_min_s:.4g} s, margin {cal.margin:g}).",
+                    flagged=(f"{cal.check['overruns']} overruns in the check run",) if cal.check and cal.check.get("overruns") else (),
+                    kind="Real-time calibration")
     return Section("Real-time calibration", text=text, tables=(Table(("quantity", "value"), tuple(rows)),),
-                   data=s, key="calibration")
+                   data=s, key="calibration", answer=answer)
