@@ -36,8 +36,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .._io import atomic_write_text, check_out_path, write_folder
-
-from ._tables import fmt_cell as _fmt
+from ._tables import fmt_cell as _fmt  # noqa: F401 - the cell format, kept under its old name
 
 __all__ = ["Table", "FigureItem", "Section", "Answer", "write_report", "render_html", "to_jsonable", "csv_cell",
            "write_json"]

@@ -57,7 +57,7 @@ def html_to_pdf(html_path: str | os.PathLike, timeout: float = 180.0) -> bytes:
                "--run-all-compositor-stages-before-draw", "--virtual-time-budget=30000",
                f"--print-to-pdf={out}", url]
         try:
-            proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout, check=False)
+            proc = subprocess.run(cmd, capture_output=True, timeout=timeout, check=False)
         except subprocess.TimeoutExpired:
             raise PdfError(f"the browser {exe} did not print the report within {timeout:g} s") from None
         except OSError as exc:
