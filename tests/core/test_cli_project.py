@@ -71,7 +71,8 @@ t_final = 4.0
         assert (out / f).is_file()
     data = json.loads((out / "results.json").read_text())
     assert len(data["records"]) == 3 * 2 * 2 * 2
-    assert "<img" in (out / "report.html").read_text()
+    page = (out / "report.html").read_text()
+    assert page.count('class="plt"') == len(list(out.glob("*.png")))  # every figure, interactive
 
 
 def test_failed_run_leaves_existing_report(tmp_path):
