@@ -198,9 +198,11 @@ def study_sections(study: ParallelStudy) -> list[Section]:
         question=(f"How many {study.target} processors in parallel run each case in real time (T <= "
                   f"{study.frame_budget:g} s) within the error budget {study.error_budget:g}, and with which method "
                   "and coupling?"),
-        answer=("; ".join(f"{b.case}: {b.method} on {b.P} processor{'s' if b.P != 1 else ''}, {b.scheme} coupling, "
-                          f"{b.format}, T = {b.T:g} s (error {b.error:.3g})" for b in study.best) or
-                "No configuration meets both budgets.") + ".",
+        answer=(f"{len(study.best)} of {len(study.best) + len(rt_none)} cases meet both budgets, on "
+                + (f"{min(b.P for b in study.best)}" if len({b.P for b in study.best}) == 1 else
+                   f"{min(b.P for b in study.best)} to {max(b.P for b in study.best)}")
+                + " processors; the table gives each case's method, coupling, word and frame time."
+                if study.best else "No configuration meets both budgets."),
         table=best, flagged=tuple(f"{c}: no configuration meets both budgets" for c in rt_none),
         kind="Parallel processors")
     return [Section(title="Parallel processors: partitioned simulation", text="\n\n".join(text),
