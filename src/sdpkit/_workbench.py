@@ -477,8 +477,14 @@ def sweep_answer(res, rec=None) -> Answer:
             if b is None:
                 cells.append("none usable")
                 continue
-            lev = res.level_table(inp, idx, ch)[labels.index(b), j]
-            cells.append(f"{b} ({lev or format(res.value(b, T, inp, idx, ch), '.3g')})")
+            levs = res.level_table(inp, idx, ch)[:, j]
+            ok = res.stable_table(inp, ch)[:, j] & (res.flag_table(inp, ch)[:, j] == "")
+            lev = levs[labels.index(b)]
+            if lev:  # every method at the reference's accuracy ties: name them all
+                tied = [labels[i] for i in range(len(labels)) if levs[i] and ok[i]]
+                cells.append(f"{', '.join(tied)} ({lev})")
+            else:
+                cells.append(f"{b} ({res.value(b, T, inp, idx, ch):.3g})")
         rows.append(tuple(cells))
     tab = Table(("T (s)", "frame rate (Hz)", *[f"best for {i}" for i in res.input_labels]), rows,
                 caption=f"the method with the lowest {idx.upper()} at each period (its value in brackets); "

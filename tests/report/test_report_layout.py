@@ -202,7 +202,11 @@ def test_orders_matrix_and_answer_against_the_records(small_sweep):
                     if r.T == T and r.input == inp and r.index == "mse" and r.stable and not r.flag and math.isfinite(r.value)]
             cell = a.table.rows[r_i][2 + k]
             if cand:
-                assert cell.split(" (")[0] == min(cand)[1]
+                named = cell.split(" (")[0].split(", ")
+                assert min(cand)[1] in named
+                if len(named) > 1:  # ties only at the reference's accuracy
+                    assert all(r.level for r in res.records if r.T == T and r.input == inp and r.index == "mse"
+                               and r.method in named)
             else:
                 assert cell == "none usable"
     flagged = {r.method for r in res.records if r.flag}

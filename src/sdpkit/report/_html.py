@@ -40,7 +40,7 @@ figcaption{font-style:italic;color:#555;font-size:.92em}
 .plt{width:100%;min-height:300px;outline:1px solid #e5e5e5}
 .meta{color:#666;font-size:.85em}
 nav ul{columns:2;margin:.3em 0}nav li{break-inside:avoid}
-.summary{background:#f6f7fb;border:1px solid #d7dae8;border-radius:6px;padding:.2em 1em .8em;margin:1em 0}
+.summary{background:#f6f7fb;border:1px solid #d7dae8;border-radius:6px;padding:.2em 1em .8em;margin:1em 0}.summary h2{margin-top:.5em}
 .answer{margin:.6em 0 1em}.answer p{margin:.35em 0}.q{color:#444}.a{font-weight:600}
 ul.flags{margin:.3em 0;padding-left:1.4em;color:#7a3b00}ul.flags li{margin:.1em 0}
 details{margin:.4em 0}details>summary{cursor:pointer;color:#335}details[open]>summary{margin-bottom:.3em}
