@@ -126,6 +126,16 @@ def test_figure_spec_reads_the_data_back():
     assert lay["yaxis2"]["domain"][1] <= lay["yaxis"]["domain"][0]
 
 
+def test_figure_spec_title_and_footnotes():
+    fig = _fig(4)
+    fig.suptitle("the title")
+    fig.text(0.01, 0.01, "a footnote")
+    spec = figure_spec(fig)
+    assert spec["layout"]["title"]["text"] == "the title"
+    texts = [a["text"] for a in spec["layout"]["annotations"]]
+    assert "a footnote" in texts and not any("the title" in t for t in texts)
+
+
 def test_figure_spec_gaps_twins_and_steps():
     fig = Figure()
     ax = fig.subplots()

@@ -322,7 +322,8 @@ def figure_spec(fig: Any, width: int = 960) -> dict[str, Any]:
         if ax.get_aspect() == "equal" and twin is None:
             layout[ykey]["scaleanchor"] = xa
             layout[ykey]["scaleratio"] = 1
-    notes = [t.get_text() for t in fig.texts if t.get_visible() and t.get_text().strip()]
+    sup = {id(getattr(fig, a, None)) for a in ("_suptitle", "_supxlabel", "_supylabel")}
+    notes = [t.get_text() for t in fig.texts if id(t) not in sup and t.get_visible() and t.get_text().strip()]
     if notes:  # footnotes under the axes (figure-level text)
         layout["margin"]["b"] = 60 + 16 * sum(n.count("\n") + 1 for n in notes)
         layout["annotations"].append({"text": "<br>".join(_tex(n).replace("\n", "<br>") for n in notes),
