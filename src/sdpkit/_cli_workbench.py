@@ -304,6 +304,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
     ):
         """Run a whole study from a TOML project file and write its report."""
         import json
+        import os
 
         import matplotlib
 
@@ -316,7 +317,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
             overrides = {"study": {"budget": parse_budget(budget)}}
         with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
-            files = run_project(project, out, progress=prog, overrides=overrides, pdf=pdf)
+            # the PNGs render over one process per CPU unless SDPKIT_RENDER_JOBS says otherwise
+            jobs = None if os.environ.get("SDPKIT_RENDER_JOBS", "").strip() else 0
+            files = run_project(project, out, progress=prog, overrides=overrides, pdf=pdf, jobs=jobs)
         try:
             secs = json.loads(Path(files["results.json"]).read_text())["sections"]
         except (KeyError, OSError, ValueError):

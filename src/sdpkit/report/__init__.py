@@ -140,16 +140,6 @@ def to_jsonable(obj: Any) -> Any:
     return str(obj)
 
 
-def _png(fig: Any) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    try:
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-    except Exception:  # pragma: no cover
-        pass
-    return buf.getvalue()
 
 
 def render_html(title: str, sections: Sequence[Section], pngs: Mapping[str, bytes], meta: str = "",
@@ -207,6 +197,7 @@ def write_report(
     extra: Mapping[str, Any] | None = None,
     interactive: bool = True,
     pdf: bool = False,
+    jobs: int | None = None,
 ) -> dict[str, Path]:
     """Render ``sections`` and write the report files into ``out_dir``.
 
@@ -219,6 +210,8 @@ def write_report(
     folder beside ``out_dir`` and swapped in (:func:`sdpkit._io.write_folder`): ``out_dir``
     holds the whole previous report or the whole new one, never a mix. Files in ``out_dir``
     that the previous report did not write are kept. Returns file name -> path.
+    ``jobs``: processes rendering the PNGs (None: ``SDPKIT_RENDER_JOBS``, else 1; 0: one
+    per CPU; see :func:`sdpkit._figrender.render_pngs`).
     """
     out_dir = check_out_path(out_dir, folder=True)
     names = [f.name for s in sections for f in s.figures]
@@ -231,7 +224,9 @@ def write_report(
         if find_browser() is None:
             raise PdfError(NO_BROWSER)
     specs, js = figure_specs(sections) if interactive else (None, None)
-    pngs = {f.name: _png(f.figure) for s in sections for f in s.figures}
+    from .._figrender import render_pngs
+
+    pngs = render_pngs({f.name: f.figure for s in sections for f in s.figures}, jobs=jobs)
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     try:
         from importlib.metadata import version
