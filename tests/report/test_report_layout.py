@@ -136,6 +136,23 @@ def test_figure_spec_title_and_footnotes():
     assert "a footnote" in texts and not any("the title" in t for t in texts)
 
 
+def test_figure_spec_proxy_legend_and_scatter_markers():
+    from matplotlib.lines import Line2D
+
+    fig = Figure()
+    ax = fig.subplots()
+    ax.plot([0.5], [0.5], "x", color="C0")
+    ax.plot([0.2], [0.1], "o", mfc="none", color="C0")
+    ax.scatter([1, 2], [1, 2], marker="s", color="C1", label="sq")
+    fig.legend([Line2D([], [], color="C0", marker="x", ls="none")], ["model A"])
+    spec = figure_spec(fig)
+    poles, zeros, sq = spec["data"]
+    assert poles["name"] == zeros["name"] == "model A" and poles["legendgroup"] == zeros["legendgroup"]
+    assert poles["showlegend"] and not zeros["showlegend"]
+    assert poles["marker"]["symbol"] == "x" and zeros["marker"]["symbol"] == "circle-open"
+    assert sq["marker"]["symbol"] == "square" and sq["name"] == "sq"
+
+
 def test_figure_spec_gaps_twins_and_steps():
     fig = Figure()
     ax = fig.subplots()

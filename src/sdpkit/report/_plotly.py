@@ -27,7 +27,7 @@ _DASH = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot", "solid": "soli
          "dotted": "dot", "dashdot": "dashdot"}
 _SYMBOL = {"o": "circle", "s": "square", "d": "diamond", "D": "diamond", "^": "triangle-up",
            "v": "triangle-down", "<": "triangle-left", ">": "triangle-right", "p": "pentagon",
-           "P": "cross", "h": "hexagon", "H": "hexagon2", "X": "x", "x": "x-thin", "+": "cross-thin",
+           "P": "cross", "h": "hexagon", "H": "hexagon2", "X": "x", "x": "x", "+": "cross",
            "*": "star", ".": "circle", ",": "circle", "|": "line-ns", "_": "line-ew", "8": "octagon"}
 _OPEN_OK = {"circle", "square", "diamond", "triangle-up", "triangle-down", "triangle-left", "triangle-right",
             "pentagon", "hexagon", "hexagon2", "star", "octagon", "cross", "x"}
@@ -114,6 +114,22 @@ def _line_trace(ln: Any) -> dict | None:
     return tr
 
 
+def _path_symbol(col: Any) -> str:
+    """The plotly symbol of a scatter's marker path (compared with matplotlib's marker paths)."""
+    from matplotlib.markers import MarkerStyle
+
+    paths = col.get_paths()
+    if not len(paths):
+        return "circle"
+    v = np.asarray(paths[0].vertices)
+    for m in ("o", "x", "+", "s", "D", "d", "^", "v", "<", ">", "*", "p", "h", "P", "X"):
+        ms = MarkerStyle(m)
+        ref = ms.get_path().transformed(ms.get_transform()).vertices
+        if ref.shape == v.shape and np.allclose(ref, v, atol=1e-6):
+            return _SYMBOL.get(m, "circle")
+    return "circle"
+
+
 def _collection_traces(obj: Any) -> list[dict]:
     from matplotlib.collections import LineCollection, PathCollection, PolyCollection
 
@@ -130,9 +146,11 @@ def _collection_traces(obj: Any) -> list[dict]:
         color = _hex(fc[0]) if len(fc) else None
         sizes = col.get_sizes()
         size = float(np.sqrt(sizes[0])) if len(sizes) else 6.0
-        marker: dict[str, Any] = {"size": round(max(3.0, size), 1)}
+        sym = _path_symbol(col)
+        marker: dict[str, Any] = {"size": round(max(3.0, size), 1), "symbol": sym}
         if color is None and len(ec):
-            marker.update(symbol="circle-open", color=_hex(ec[0]) or "#444444")
+            marker.update(symbol=sym + ("-open" if sym in _OPEN_OK and sym not in ("x", "cross") else ""),
+                          color=_hex(ec[0]) or "#444444")
         elif len(fc) > 1 and len({tuple(c) for c in np.round(fc, 3)}) > 1:
             marker["color"] = [_hex(c) or "#444444" for c in fc[: off.shape[0]]]
         else:
@@ -215,6 +233,49 @@ def _same_box(a: Any, b: Any) -> bool:
     return bool(np.allclose(pa.bounds, pb.bounds, atol=1e-6))
 
 
+def _color(tr: dict) -> str | None:
+    c = tr.get("line", {}).get("color") if tr.get("mode", "").startswith("lines") else None
+    m = tr.get("marker", {}).get("color")
+    return c or (m if isinstance(m, str) else None)
+
+
+def _proxy_labels(fig: Any, data: list[dict], groups: dict[str, str], group_axes: dict[str, set[int]],
+                  shown: set[str]) -> None:
+    """Legend entries drawn from proxy handles (a figure legend of handles that are not in any
+    axes, e.g. one entry per model of a pole-zero map): each unlabelled trace of that colour
+    joins the entry, so clicking it toggles them."""
+    legends = list(getattr(fig, "legends", [])) + [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    named = {t.get("name") for t in data if t.get("name")}
+    proxies: dict[str, str] = {}
+    for leg in legends:
+        hs = getattr(leg, "legend_handles", None) or getattr(leg, "legendHandles", [])
+        for h, txt in zip(hs, leg.get_texts()):
+            lab = _tex(txt.get_text())
+            if not lab or lab in named:
+                continue
+            getc = getattr(h, "get_color", None) or getattr(h, "get_facecolor", None)
+            try:
+                c = getc() if getc is not None else None
+                c = c[0] if (c is not None and not isinstance(c, str) and len(c) and not isinstance(c[0], float)) else c
+                hx = _hex(c) if c is not None else None
+            except (TypeError, ValueError, IndexError):
+                hx = None
+            if hx is not None and hx not in proxies:
+                proxies[hx] = lab
+    if not proxies:
+        return
+    for tr in data:
+        if tr.get("name"):
+            continue
+        lab = proxies.get(_color(tr) or "")
+        if lab is None:
+            continue
+        grp = _group(lab, groups, group_axes, tr["_ax"])
+        tr.update(name=lab, legendgroup=grp, showlegend=grp not in shown)
+        tr.pop("hoverinfo", None)
+        shown.add(grp)
+
+
 def _group(name: str, groups: dict[str, str], group_axes: dict[str, set[int]], ax: int) -> str:
     """The legend group of a trace: its label, or an earlier panel's group of the same
     method ("tustin" in an error panel joins "tustin (T = 0.1 s)" of the panel above)."""
@@ -292,6 +353,7 @@ def figure_spec(fig: Any, width: int = 960) -> dict[str, Any]:
         for tr in traces:
             lab = tr.pop("_label")
             tr["xaxis"], tr["yaxis"] = xa, ya
+            tr["_ax"] = id(ax)
             if lab:
                 name = _tex(lab)
                 grp = _group(name, groups, group_axes, id(ax))
@@ -320,8 +382,9 @@ def figure_spec(fig: Any, width: int = 960) -> dict[str, Any]:
                                           "xanchor": {"left": "left", "right": "right"}.get(t.get_ha(), "center"),
                                           "yanchor": {"top": "top", "bottom": "bottom"}.get(t.get_va(), "middle")})
         if ax.get_aspect() == "equal" and twin is None:
-            layout[ykey]["scaleanchor"] = xa
-            layout[ykey]["scaleratio"] = 1
+            layout[ykey].update(scaleanchor=xa, scaleratio=1, constrain="domain")
+            layout[xkey]["constrain"] = "domain"
+    _proxy_labels(fig, data, groups, group_axes, shown)
     sup = {id(getattr(fig, a, None)) for a in ("_suptitle", "_supxlabel", "_supylabel")}
     notes = [t.get_text() for t in fig.texts if id(t) not in sup and t.get_visible() and t.get_text().strip()]
     if notes:  # footnotes under the axes (figure-level text)
@@ -330,6 +393,8 @@ def figure_spec(fig: Any, width: int = 960) -> dict[str, Any]:
                                       "showarrow": False, "xref": "paper", "yref": "paper", "x": 0, "y": 0,
                                       "xanchor": "left", "yanchor": "top", "yshift": -44, "align": "left",
                                       "font": {"size": 10, "color": "#555"}})
+    for tr in data:
+        tr.pop("_ax", None)
     named = [t for t in data if t.get("showlegend")]
     if not named:
         layout["showlegend"] = False
