@@ -153,6 +153,18 @@ def test_figure_spec_proxy_legend_and_scatter_markers():
     assert sq["marker"]["symbol"] == "square" and sq["name"] == "sq"
 
 
+def test_figure_spec_axvline_and_markevery():
+    fig = Figure()
+    ax = fig.subplots()
+    ax.semilogy([1, 2, 3, 4, 5, 6], [1, 10, 100, 1000, 1e4, 1e5], "o-", markevery=2, label="a")
+    ax.set_ylim(1e-1, 1e6)
+    ax.axvline(2.5, ls=":")
+    a, v = figure_spec(fig)["data"]
+    assert a["marker"]["size"][0] > 0 and a["marker"]["size"][1] == 0 and a["marker"]["size"][2] > 0
+    assert v["x"] == [2.5, 2.5]
+    np.testing.assert_allclose(v["y"], [1e-1, 1e6], rtol=1e-6)
+
+
 def test_figure_spec_gaps_twins_and_steps():
     fig = Figure()
     ax = fig.subplots()

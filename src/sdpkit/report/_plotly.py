@@ -72,6 +72,34 @@ def _tex(s: str) -> str:
     return out.replace("^{", "^").replace("_{", "_").replace("{", "").replace("}", "").replace("\\", "")
 
 
+def _frac(v: np.ndarray, ax: Any, which: str) -> np.ndarray:
+    """Axes fractions (0..1) as data coordinates at the axes' current limits."""
+    lo, hi = ax.get_xlim() if which == "x" else ax.get_ylim()
+    if (ax.get_xscale() if which == "x" else ax.get_yscale()) == "log" and lo > 0 and hi > 0:
+        return 10.0 ** (math.log10(lo) + v * (math.log10(hi) - math.log10(lo)))
+    return lo + v * (hi - lo)
+
+
+def _every(me: Any, n: int) -> np.ndarray | None:
+    """The indices a ``markevery`` marks (floats: an even spacing of that share of the points)."""
+    if me is None or n == 0:
+        return None
+    if isinstance(me, (int, np.integer)) and not isinstance(me, bool):
+        return np.arange(0, n, max(1, int(me)))
+    if isinstance(me, tuple) and len(me) == 2:
+        a, b = me
+        if isinstance(b, float):
+            return np.arange(0, n, max(1, int(round(b * n)))) + (int(round(a * n)) if isinstance(a, float) else int(a))
+        return np.arange(int(a), n, max(1, int(b)))
+    if isinstance(me, float):
+        return np.arange(0, n, max(1, int(round(me * n))))
+    try:
+        idx = np.asarray(me)
+        return np.flatnonzero(idx) if idx.dtype == bool else idx.astype(int)
+    except (TypeError, ValueError):
+        return None
+
+
 def _line_trace(ln: Any) -> dict | None:
     if not ln.get_visible():
         return None
@@ -83,6 +111,15 @@ def _line_trace(ln: Any) -> dict | None:
         return None
     if x.size == 0:
         return None
+    ax = ln.axes
+    if ax is not None:  # axvline / axhline / text-like lines in axes fractions
+        tf = ln.get_transform()
+        if tf == ax.get_xaxis_transform(which="grid"):
+            y = _frac(y, ax, "y")
+        elif tf == ax.get_yaxis_transform(which="grid"):
+            x = _frac(x, ax, "x")
+        elif tf == ax.transAxes:
+            x, y = _frac(x, ax, "x"), _frac(y, ax, "y")
     ls = ln.get_linestyle()
     mk = ln.get_marker()
     has_line = ls not in ("None", "none", " ", "") and ln.get_linewidth() > 0
@@ -108,6 +145,11 @@ def _line_trace(ln: Any) -> dict | None:
         size = max(3.0, float(ln.get_markersize()) * (0.7 if str(mk) in ".," else 1.1))
         tr["marker"] = {"symbol": sym + ("-open" if open_ else ""), "size": round(size, 1),
                         "color": _hex(ln.get_markeredgecolor()) if open_ else (_hex(face) or color)}
+        idx = _every(ln.get_markevery(), x.size)
+        if idx is not None and has_line:
+            sizes = np.zeros(x.size)
+            sizes[idx[(idx >= 0) & (idx < x.size)]] = round(size, 1)
+            tr["marker"]["size"] = sizes.tolist()
     a = ln.get_alpha()
     if a is not None and a < 1:
         tr["opacity"] = round(float(a), 3)
