@@ -166,7 +166,7 @@ def _path_symbol(col: Any) -> str:
     v = np.asarray(paths[0].vertices)
     for m in ("o", "x", "+", "s", "D", "d", "^", "v", "<", ">", "*", "p", "h", "P", "X"):
         ms = MarkerStyle(m)
-        ref = ms.get_path().transformed(ms.get_transform()).vertices
+        ref = np.asarray(ms.get_path().transformed(ms.get_transform()).vertices)
         if ref.shape == v.shape and np.allclose(ref, v, atol=1e-6):
             return _SYMBOL.get(m, "circle")
     return "circle"
@@ -309,9 +309,10 @@ def _proxy_labels(fig: Any, data: list[dict], groups: dict[str, str], group_axes
     for tr in data:
         if tr.get("name"):
             continue
-        lab = proxies.get(_color(tr) or "")
-        if lab is None:
+        plab = proxies.get(_color(tr) or "")
+        if plab is None:
             continue
+        lab = plab
         grp = _group(lab, groups, group_axes, tr["_ax"])
         tr.update(name=lab, legendgroup=grp, showlegend=grp not in shown)
         tr.pop("hoverinfo", None)
