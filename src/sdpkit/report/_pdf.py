@@ -43,7 +43,7 @@ def find_browser() -> str | None:
     return None
 
 
-def html_to_pdf(html_path: str | os.PathLike, timeout: float = 180.0) -> bytes:
+def html_to_pdf(html_path: str | os.PathLike, timeout: float = 600.0) -> bytes:
     """Print ``html_path`` to PDF with a headless browser and return the PDF's bytes."""
     exe = find_browser()
     if exe is None:
@@ -54,7 +54,7 @@ def html_to_pdf(html_path: str | os.PathLike, timeout: float = 180.0) -> bytes:
         cmd = [exe, "--headless", "--disable-gpu", "--no-sandbox", "--disable-dev-shm-usage",
                "--no-first-run", "--no-default-browser-check", "--disable-extensions",
                f"--user-data-dir={Path(tmp) / 'profile'}", "--no-pdf-header-footer",
-               "--run-all-compositor-stages-before-draw", "--virtual-time-budget=30000",
+               "--run-all-compositor-stages-before-draw", "--virtual-time-budget=5000",
                f"--print-to-pdf={out}", url]
         try:
             proc = subprocess.run(cmd, capture_output=True, timeout=timeout, check=False)
