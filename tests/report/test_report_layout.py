@@ -151,6 +151,14 @@ def test_figure_spec_proxy_legend_and_scatter_markers():
     assert poles["showlegend"] and not zeros["showlegend"]
     assert poles["marker"]["symbol"] == "x" and zeros["marker"]["symbol"] == "circle-open"
     assert sq["marker"]["symbol"] == "square" and sq["name"] == "sq"
+    # an unlabelled panel under a labelled one joins its entry by colour
+    fig = Figure()
+    a1, a2 = fig.subplots(2, 1)
+    a1.plot([0, 1], [0, 1], color="C2", label="m")
+    a2.plot([0, 1], [0, -1], color="C2")
+    fig.legend(*a1.get_legend_handles_labels())
+    top, bottom = figure_spec(fig)["data"]
+    assert top["legendgroup"] == bottom["legendgroup"] and not bottom["showlegend"]
 
 
 def test_figure_spec_axvline_and_markevery():

@@ -283,17 +283,16 @@ def _color(tr: dict) -> str | None:
 
 def _proxy_labels(fig: Any, data: list[dict], groups: dict[str, str], group_axes: dict[str, set[int]],
                   shown: set[str]) -> None:
-    """Legend entries drawn from proxy handles (a figure legend of handles that are not in any
-    axes, e.g. one entry per model of a pole-zero map): each unlabelled trace of that colour
-    joins the entry, so clicking it toggles them."""
+    """Unlabelled traces join the legend entry of their colour: proxy handles (a figure
+    legend of handles that are not in any axes, e.g. one entry per model of a pole-zero map)
+    and a method's error panel under its response, so clicking the entry toggles them all."""
     legends = list(getattr(fig, "legends", [])) + [a.get_legend() for a in fig.axes if a.get_legend() is not None]
-    named = {t.get("name") for t in data if t.get("name")}
     proxies: dict[str, str] = {}
     for leg in legends:
         hs = getattr(leg, "legend_handles", None) or getattr(leg, "legendHandles", [])
         for h, txt in zip(hs, leg.get_texts()):
             lab = _tex(txt.get_text())
-            if not lab or lab in named:
+            if not lab:
                 continue
             getc = getattr(h, "get_color", None) or getattr(h, "get_facecolor", None)
             try:
