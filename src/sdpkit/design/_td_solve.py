@@ -138,7 +138,12 @@ def _minmax(P: np.ndarray, r: np.ndarray, eq) -> LinearSolution:
         res = r - P @ theta
         if not np.max(np.abs(res)) > 0.0:
             break
-        sol, n_r, n_it = _generated(P, res, eq0, _coefficient_lp)
+        try:
+            sol, n_r, n_it = _generated(P, res, eq0, _coefficient_lp)
+        except ValueError:
+            # a correction is a refinement: where the coefficients are too ill-conditioned
+            # for the LP solver (about 1e30 at 20 coefficients) the answer so far stands
+            break
         rounds, its = rounds + n_r, its + n_it
         cand = theta + sol.theta
         val = criterion_value(P @ cand - r, "minmax")
