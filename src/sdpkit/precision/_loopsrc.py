@@ -79,7 +79,7 @@ def _stage(V, Vc, code, k):
     return Vc[code, k]
 
 
-@njit(cache=CACHE, error_model="numpy")
+@njit(cache=CACHE, nogil=True, error_model="numpy")
 def sim(P, ops, U, Uc, tk, tc, prog, aT, w, sc, n_start, start, k0, n_steps, Xh, F, X):
     """``n_steps`` steps from the history ``(Xh, F)`` at global step ``k0``; ``X[j]`` gets
     ``x(k0 + j)``. Returns -1, or the local step where an implicit step did not converge

@@ -276,8 +276,10 @@ def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, 
     return run.finish(kind, X, Xh, F, counter, keys, name)
 
 
-def _emulated(run: _Run, rng: Any):
-    from ._ops import EmulatedOps
+def _emulated(run: _Run, rng: Any, linear: bool = False):
+    from ._ops import EmulatedOps, NativeOps32, NativeOps64
+
+    _HARDWARE = {(24, -126, 127, 1, 0): NativeOps32, (53, -1022, 1023, 1, 0): NativeOps64}
 
     fmt = get_format(run.format)
     code = rounding_code(run.rounding)
@@ -285,6 +287,11 @@ def _emulated(run: _Run, rng: Any):
         raise ValueError(f"format = {fmt.name!r} differs from the state's {run.state.format!r}")
     keys = run.keys(rng, code == K.STOCHASTIC)
     t, emin, emax, sub, sat = fmt.params
+    if linear and code == K.NEAREST and tuple(fmt.params) in _HARDWARE:
+        # every operand of the linear loop is a stored format value, and the hardware's
+        # correctly rounded float32/float64 operations are this format's: the same bits
+        ops_hw = _HARDWARE[tuple(fmt.params)]()
+        return ops_hw, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
     ops = EmulatedOps(int(t), int(emin), int(emax), int(sub), int(sat), int(code),
                       np.array([keys[2]], dtype=np.uint64))
     return ops, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
@@ -333,7 +340,7 @@ def simulate_linear(
     settings default to the state's). See the module docstring for the operation order.
     """
     return _linear("linear", A, B, u, T, n_steps, t_final, x0, method, format, rounding, rng, startup, state,
-                   lambda run: _emulated(run, rng))
+                   lambda run: _emulated(run, rng, linear=True))
 
 
 def simulate_native(

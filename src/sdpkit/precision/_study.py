@@ -256,6 +256,31 @@ def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) ->
     return arr
 
 
+def _run_all(configs, hs, run, advance, workers) -> dict:
+    """Every (configuration, step) simulation, by index: in ``workers`` threads (the
+    compiled loop releases the GIL), longest runs first."""
+    import os
+
+    tasks = [(ci, j) for j in range(hs.size) for ci in range(len(configs))]
+    nw = min(2, os.cpu_count() or 1) if workers is None else int(workers)
+    if nw < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    out: dict = {}
+    if nw == 1:
+        for ci, j in tasks:
+            out[(ci, j)] = run(*configs[ci], float(hs[j]), (ci, j))
+            advance()
+        return out
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    with ThreadPoolExecutor(max_workers=nw) as ex:
+        futs = {ex.submit(run, *configs[ci], float(hs[j]), (ci, j)): (ci, j) for ci, j in tasks}
+        for fu in as_completed(futs):
+            out[futs[fu]] = fu.result()
+            advance()
+    return out
+
+
 def wordlength_study(
     A: Any,
     B: Any,
@@ -275,6 +300,7 @@ def wordlength_study(
     startup: str = "rk4",
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     seed: Any = None,
+    workers: int | None = None,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
@@ -283,7 +309,9 @@ def wordlength_study(
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
     or None/False. ``rng`` (an integer seed or a Generator) drives stochastic rounding
     (each configuration and step gets its own stream, from the seed and its indices);
-    ``seed=`` is its former name (deprecated). ``progress(description, total)`` returns a callable run once per
+    ``seed=`` is its former name (deprecated). ``workers``: threads running the
+    compiled simulations side by side (default: up to 2, the CPU count; 1 runs them one
+    by one; the results do not depend on it). ``progress(description, total)`` returns a callable run once per
     simulation.
     """
     A = _matrix("A", A)
@@ -355,11 +383,11 @@ def wordlength_study(
     curves: list[Curve] = []
     optima: list[Optimum] = []
     models: dict[tuple[str, str, str], ErrorModel] = {}
+    for T in hs:  # the references first (shared by the simulations)
+        ref(float(T), max(1, int(round(t_final / float(T)))))
+    errs = _run_all(configs, hs, run, advance, workers)
     for ci, (m, f, r) in enumerate(configs):
-        E = np.empty((hs.size, n))
-        for j, T in enumerate(hs):
-            E[j] = run(m, f, r, float(T), (ci, j))
-            advance()
+        E = np.array([errs[(ci, j)] for j in range(hs.size)])
         tot = E.mean(axis=1)
         curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
         model = error_model(m.order, w_c, u=f.unit_roundoff(r))
