@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -80,6 +81,40 @@ def rich_progress(enabled: bool = True):
             return lambda: prog.advance(task)
 
         yield factory
+
+
+SCHEDULER_HELP = ("run the grid on a Dask cluster: the scheduler's address (tcp://host:8786); "
+                  "needs pip install 'sdpkit[dask]'")
+SERIAL_HELP = "run every task one after the other in this process (no worker processes)"
+WORKERS_HELP = "local worker processes (default: one per CPU core where the study runs a grid in processes)"
+RESUME_HELP = ("take the tasks an interrupted run of the same project already finished from its journal "
+               "(kept beside --out until the report is written)")
+
+
+def executor_from_cli(scheduler: str | None, serial: bool, workers: int | None, default: Any = None) -> Any:
+    """The executor the options ``--scheduler`` / ``--serial`` / ``--workers`` ask for
+    (``default`` when none is given); conflicting options are refused."""
+    from .executor import check_executor
+
+    if sum(x is not None and x is not False for x in (scheduler, serial or None, workers)) > 1:
+        raise ValueError("give at most one of --scheduler, --serial and --workers")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be a positive integer, got {workers}")
+    if scheduler is not None:
+        if not scheduler.strip():
+            raise ValueError("--scheduler needs the scheduler's address, e.g. tcp://127.0.0.1:8786")
+        if scheduler.strip() in ("serial", "processes"):
+            raise ValueError(f"--scheduler takes a Dask scheduler address, got {scheduler!r} (use --serial or --workers)")
+        from .executor import _is_address
+
+        if not _is_address(scheduler.strip()):
+            raise ValueError(f"--scheduler {scheduler!r} is not a scheduler address such as tcp://127.0.0.1:8786")
+        return check_executor(scheduler.strip())
+    if serial:
+        return "serial"
+    if workers is not None:
+        return "processes"
+    return default
 
 
 def run_table_command(project: Path, table: str, build, sections, *, json_out: bool, out: Path | None):
@@ -219,15 +254,22 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         reference_method: str = typer.Option("exact", "--reference", help="exact or rk4 (the report's ideal)"),
         budget: str | None = typer.Option(None, "--budget", help="error budget, e.g. mse=1e-4 or max=1e-3,mse=1e-5: "
                                              "adds the largest T meeting it per method"),
+        scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+        serial: bool = typer.Option(False, "--serial", help=SERIAL_HELP),
+        workers: int | None = typer.Option(None, "--workers", help="local worker processes, one task per period "
+                                           "(default: the periods run in this process)"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
     ):
         """Error index of several methods across sampling periods against the exact reference."""
+        from .executor import executor_session
         from .study import sweep
 
         idx = [i for i in index.replace(" ", ",").split(",") if i]
-        with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
+        spec = executor_from_cli(scheduler, serial, workers)
+        with sdpkit_notes() as notes, rich_progress(not json_out) as prog, executor_session(spec, workers) as ex:
             s, inp, names, Ts = _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase)
-            res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method, progress=prog)
+            res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method, progress=prog,
+                        executor=ex)
             rec = res.recommend(budget) if budget is not None else None
         if json_out:
             out = {"records": res.to_records(),
@@ -299,9 +341,18 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         out: Path = typer.Option(Path("report"), "--out", help="output folder for report.html, results.csv/json, PNGs"),
         budget: str | None = typer.Option(None, "--budget", help="error budget for the [study], e.g. mse=1e-4 "
                                              "(replaces the file's budget)"),
+        scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+        serial: bool = typer.Option(False, "--serial", help=SERIAL_HELP),
+        workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
+        resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
         json_out: bool = typer.Option(False, "--json", help="print the list of files written (and the notes) as JSON"),
     ):
-        """Run a whole study from a TOML project file and write its report."""
+        """Run a whole study from a TOML project file and write its report.
+
+        Grids (the [study] periods with --scheduler/--serial/--workers, [envelope] points,
+        ARSO restarts) run on local processes by default, on a Dask cluster with
+        --scheduler, here with --serial; finished tasks are journaled so --resume
+        continues an interrupted run."""
         import json
 
         import matplotlib
@@ -314,8 +365,12 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             from .budget import parse_budget
 
             overrides = {"study": {"budget": parse_budget(budget)}}
-        with sdpkit_notes() as notes, rich_progress(not json_out) as prog:
-            files = run_project(project, out, progress=prog, overrides=overrides)
+        from .executor import executor_session
+
+        spec = executor_from_cli(scheduler, serial, workers)
+        with sdpkit_notes() as notes, rich_progress(not json_out) as prog, executor_session(spec, workers) as ex:
+            files = run_project(project, out, progress=prog, overrides=overrides, executor=ex, resume=resume,
+                                journal=True)
         try:
             secs = json.loads(Path(files["results.json"]).read_text())["sections"]
         except (KeyError, OSError, ValueError):

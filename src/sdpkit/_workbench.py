@@ -129,7 +129,8 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
                 raise ValueError(f"frequency must be > 0 rad/s, got {w0}")
             res = sweep(obj, specs, periods, inputs, indices=indices, t_final=t_final,
                         reference_method=ref_method, progress=ctx.progress,
-                        frame_delay=t.get("frame_delay", 0), phase_at=w0)
+                        frame_delay=t.get("frame_delay", 0), phase_at=w0, executor=ctx.executor,
+                        journal=ctx.journal, stage="study.sweep")
             budget = t.get("budget")
             recm = res.recommend(budget) if budget is not None else None
             T_resp = float(t.get("response_period", max(res.periods)))

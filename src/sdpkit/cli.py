@@ -37,6 +37,7 @@ _PLUGINS = (
     "sdpkit.codegen._cli",
     "sdpkit.realtime._cli",
     "sdpkit.parallel._cli",
+    "sdpkit.envelope._cli",
 )
 
 #: the top-level commands a plugin adds, where known: :func:`main` imports only the
@@ -49,6 +50,7 @@ _COMMANDS: dict[str, tuple[str, ...]] = {
     "sdpkit.codegen._cli": ("export",),
     "sdpkit.realtime._cli": ("realtime",),
     "sdpkit.parallel._cli": ("parallel",),
+    "sdpkit.envelope._cli": ("envelope",),
 }
 _REGISTERED: set[str] = set()
 

@@ -39,6 +39,7 @@ SECTION_HANDLERS: dict[str, str] = {
     "wordlength": "sdpkit.precision._project:project_section",
     "export": "sdpkit.codegen._project:project_section",
     "parallel": "sdpkit.parallel._project:project_section",
+    "envelope": "sdpkit.envelope._project:project_section",
 }
 _OTHER_KEYS = {"title", "description", "system"}
 
@@ -55,6 +56,9 @@ class ProjectContext:
     ``project`` the whole parsed document, ``progress`` a callable
     ``progress(description, total) -> advance`` returning a function to call once per
     unit of work (a no-op by default; the CLI passes a rich progress bar).
+    ``executor``: what the studies run their grids on (None: each study's default; see
+    :mod:`sdpkit.executor`), ``journal``: a :class:`sdpkit.executor.Journal` keeping the
+    finished tasks of the run (None: none kept).
     """
 
     path: Path
@@ -62,6 +66,8 @@ class ProjectContext:
     progress: Callable[[str, int], Callable[[], None]] = field(
         default=lambda description, total: (lambda: None)
     )
+    executor: Any = None
+    journal: Any = None
     _system: Any = None
 
     @property
@@ -175,8 +181,8 @@ def _handler(key: str):
     return getattr(importlib.import_module(mod), func)
 
 
-def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Mapping[str, Any]] | None = None
-                     ) -> tuple[str, list[Section]]:
+def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Mapping[str, Any]] | None = None,
+                     executor: Any = None, journal: Any = None) -> tuple[str, list[Section]]:
     """Run every study of a project file and return (title, sections); writes nothing.
 
     ``overrides`` sets keys of tables, e.g. ``{"study": {"budget": {"mse": 1e-4}}}`` (the
@@ -187,7 +193,7 @@ def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Ma
         if key not in doc:
             raise ProjectError(f"{path}: has no [{key}] table to apply {sorted(vals)} to")
         doc[key] = {**doc[key], **dict(vals)}
-    ctx = ProjectContext(path=path, project=doc)
+    ctx = ProjectContext(path=path, project=doc, executor=executor, journal=journal)
     if progress is not None:
         ctx.progress = progress
     title = str(doc.get("title", path.stem))
@@ -200,15 +206,49 @@ def project_sections(path: str | Path, progress=None, overrides: Mapping[str, Ma
     return title, sections
 
 
+def journal_path(out_dir: str | Path) -> Path:
+    """Where ``run_project`` keeps the journal of a run writing into ``out_dir`` (beside it)."""
+    out = Path(out_dir)
+    return out.parent / f".{out.name}.sdp-journal.jsonl"
+
+
+def run_fingerprint(path: str | Path, overrides: Mapping[str, Any] | None = None) -> str:
+    """A hash of a project file's bytes, the overrides and the sdpkit version: a journal of
+    the run is used again only for the same run."""
+    import hashlib
+    import json
+
+    from . import __version__
+
+    h = hashlib.sha256(Path(path).read_bytes())
+    h.update(json.dumps(overrides or {}, sort_keys=True, default=str).encode())
+    h.update(str(__version__).encode())
+    return h.hexdigest()
+
+
 def run_project(path: str | Path, out_dir: str | Path, progress=None,
-                overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Path]:
+                overrides: Mapping[str, Mapping[str, Any]] | None = None, *, executor: Any = None,
+                resume: bool = False, journal: bool = False) -> dict[str, Path]:
     """Run a project file and write its report into ``out_dir``; returns the files written.
 
     All computation happens before the first file is written: a failing study leaves an
     existing report untouched (and a bad ``out_dir`` is refused before any work).
+    ``executor``: what the studies run their grids on (:mod:`sdpkit.executor`).
+    ``journal`` (or ``resume``): keep finished tasks in :func:`journal_path` as they finish;
+    ``resume``: take the tasks already there from an interrupted run of the same project
+    (:func:`run_fingerprint`). The journal is removed once the report is written.
     """
     from ._io import check_out_path
 
     check_out_path(out_dir, folder=True)
-    title, sections = project_sections(path, progress=progress, overrides=overrides)
-    return write_report(out_dir, title, sections, extra={"project": str(Path(path))})
+    jr = None
+    if journal or resume:
+        from .executor import Journal
+
+        load_project(path)
+        jr = Journal(journal_path(out_dir), run_fingerprint(path, overrides), resume=resume)
+    title, sections = project_sections(path, progress=progress, overrides=overrides, executor=executor, journal=jr)
+    files = write_report(out_dir, title, sections, extra={"project": str(Path(path))})
+    if jr is not None:
+        jr.remove()
+    return files

@@ -368,6 +368,46 @@ def _frame_note(plan: _Plan, spec: MethodSpec, T: float) -> str:
             f"{fd['phase_delay_s']:.4g} s at {fd['phase_at']:g} rad/s")
 
 
+def _period(plan: _Plan, specs, T: float, sigs, idx, t_final, reference_method, frame_delay, phase_at
+            ) -> tuple[list[SweepRecord], list[dg.Diagnostic]]:
+    """Every method's records at one period (and the diagnostics found there)."""
+    diags: list[dg.Diagnostic] = []
+    records: list[SweepRecord] = []
+    diags += dg.check_inputs(sigs, T)
+    diags += dg.check_period_for(plan.plant, T)
+    for spec in specs:
+        spec = _with_frame_delay(spec, frame_delay, phase_at, T)
+        res = _evaluate(plan, spec, T, sigs, idx, t_final, reference_method, diags)
+        fd_note = _frame_note(plan, spec, T)
+        if plan.loop is None or not plan.loop.sampled:
+            try:
+                for ch in plan.channels:
+                    diags += dg.check_pole_mapping(ch.system, plan.model(spec, T, ch), spec.label)
+            except ValueError:
+                pass
+        for s in sigs:
+            for ch in plan.channel_labels:
+                ev = res[(ch, s.label)]
+                note = ev.note if not fd_note else (ev.note + "; " if ev.note else "") + fd_note
+                for i in idx:
+                    records.append(SweepRecord(spec.label, T, s.label, i, ev.values[i], ev.stable, note, ch,
+                                               ev.flag, ev.levels[i]))
+    return records, diags
+
+
+@blas_single_threaded
+def _period_task(task) -> dict[str, Any]:
+    """One period of a sweep as an executor task (:mod:`sdpkit.executor`): JSON-able records
+    and diagnostics, computed from the system itself (a plan of its own)."""
+    (system, specs, sigs, idx, t_final, reference_method, frame_delay, phase_at), T = task
+    plan = _Plan(system)
+    specs = [MethodSpec(label, method, options) for label, method, options in specs]
+    recs, diags = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
+    return {"records": [[r.method, r.T, r.input, r.index, r.value, r.stable, r.note, r.channel, r.flag, r.level]
+                        for r in recs],
+            "diags": [[d.kind, d.message, d.method, d.T, d.subject] for d in diags]}
+
+
 @blas_single_threaded
 def sweep(
     system: Any,
@@ -381,6 +421,9 @@ def sweep(
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     frame_delay: int = 0,
     phase_at: float | None = None,
+    executor: Any = None,
+    journal: Any = None,
+    stage: str = "sweep",
 ) -> SweepResult:
     """Error indices of every method at every period for every input.
 
@@ -393,6 +436,11 @@ def sweep(
     output used that many frames late (a real-time simulator's computation delay, measured
     with the rest); ``phase_at``: a frequency of interest in rad/s whose phase error (and its
     time delay) each record's note reports (see :func:`sdpkit.delays.add_frame_delay`).
+    ``executor``: None (here, in this process) or what :func:`sdpkit.executor.map_tasks`
+    runs the periods on (``"serial"``, ``"processes"``, a ``distributed.Client``, a
+    scheduler address, a ``concurrent.futures`` executor): one task per period, the same
+    records whatever runs them. ``journal`` (a :class:`sdpkit.executor.Journal`) keeps the
+    finished periods under ``stage`` so an interrupted sweep resumes.
     """
     plan = _Plan(system)
     specs = method_specs(methods)
@@ -431,27 +479,22 @@ def sweep(
 
     diags: list[dg.Diagnostic] = list(dg.check_horizon(max(Ts), t_final))
     records: list[SweepRecord] = []
-    for T in Ts:
-        diags += dg.check_inputs(sigs, T)
-        diags += dg.check_period_for(plan.plant, T)
-        for spec in specs:
-            spec = _with_frame_delay(spec, frame_delay, phase_at, T)
-            res = _evaluate(plan, spec, T, sigs, idx, t_final, reference_method, diags)
-            fd_note = _frame_note(plan, spec, T)
-            if plan.loop is None or not plan.loop.sampled:
-                try:
-                    for ch in plan.channels:
-                        diags += dg.check_pole_mapping(ch.system, plan.model(spec, T, ch), spec.label)
-                except ValueError:
-                    pass
-            for s in sigs:
-                for ch in plan.channel_labels:
-                    ev = res[(ch, s.label)]
-                    note = ev.note if not fd_note else (ev.note + "; " if ev.note else "") + fd_note
-                    for i in idx:
-                        records.append(SweepRecord(spec.label, T, s.label, i, ev.values[i], ev.stable, note, ch,
-                                                   ev.flag, ev.levels[i]))
+    if executor is None:
+        for T in Ts:
+            recs, ds = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
+            records += recs
+            diags += ds
             advance()
+    else:
+        from .executor import map_tasks
+
+        payload = (system, tuple((s.label, s.method, dict(s.options)) for s in specs), tuple(sigs), tuple(idx),
+                   t_final, reference_method, frame_delay, phase_at)
+        out = map_tasks(_period_task, [(payload, T) for T in Ts], executor=executor, journal=journal, stage=stage,
+                        progress=advance)
+        for res in out:
+            records += [SweepRecord(*r) for r in res["records"]]
+            diags += [dg.Diagnostic(getattr(dg, c), m, meth, T, subj) for c, m, meth, T, subj in res["diags"]]
 
     relative = any(plan.growth(ch, max(Ts))[0] == "unstable" for ch in plan.channels)
     plan._refs.clear()

@@ -39,7 +39,7 @@ TOP = {
     "design": DOMAIN, "nonlinear": DOMAIN, "precision": DOMAIN,
     "study": CONSUMER, "plots": CONSUMER, "report": CONSUMER, "project": CONSUMER, "_workbench": CONSUMER,
     "_channels": CONSUMER,  # the sweep's channels (internal to study and budget)
-    "evaluation": CONSUMER, "codegen": CONSUMER, "realtime": CONSUMER, "parallel": CONSUMER,
+    "evaluation": CONSUMER, "envelope": CONSUMER, "codegen": CONSUMER, "realtime": CONSUMER, "parallel": CONSUMER,
     "cli": CLI,
 }
 #: consumers of the core that nothing below the CLI's neighbours may import

@@ -426,6 +426,11 @@ def _run_one(objective, x0, seed_seq, options):
     return arso(objective, x0, seed=np.random.default_rng(seed_seq), **options)
 
 
+def _run_task(task):
+    """One restart as an executor task (:func:`sdpkit.executor.map_tasks`)."""
+    return _run_one(*task)
+
+
 def _pick_best(runs: Sequence[ARSOResult], weights) -> int:
     for i, r in enumerate(runs):
         if all(j == i or dominates(r.J, o.J) for j, o in enumerate(runs)):
@@ -453,9 +458,11 @@ def arso_multistart(
     objective is pickled to the workers; an :class:`~sdpkit.nonlinear.OperatorObjective`
     re-creates its compiled model there (from numba's disk cache when available).
     ``mp_context`` is the multiprocessing start method (``"spawn"`` is safe with numba
-    and threads; ``"fork"`` starts faster on Linux). ``executor``: an existing
-    ``concurrent.futures`` executor to reuse (then ``workers`` and ``mp_context`` are
-    ignored and it is not shut down). ``progress()`` is called once per finished run.
+    and threads; ``"fork"`` starts faster on Linux). ``executor``: what runs the restarts
+    instead (:func:`sdpkit.executor.map_tasks`: ``"serial"``, ``"processes"``, a
+    ``distributed.Client``, a scheduler address or a ``concurrent.futures`` executor,
+    not shut down; then ``workers`` and ``mp_context`` are ignored); the runs are the same
+    whatever runs them. ``progress()`` is called once per finished run.
     """
     import multiprocessing
     import os
@@ -473,31 +480,21 @@ def arso_multistart(
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if options.get("criterion") == "scalar" and options.get("weights") is None and hasattr(objective, "weights"):
         options["weights"] = objective.weights
+    from ..executor import map_tasks
+
+    tasks = [(objective, s, c, options) for s, c in zip(starts, children)]
+    tick = progress if progress is not None else None
     if executor is not None:
-        futs = [executor.submit(_run_one, objective, s, c, options) for s, c in zip(starts, children)]
-        runs = []
-        for f in futs:
-            runs.append(f.result())
-            if progress is not None:
-                progress()
+        runs = map_tasks(_run_task, tasks, executor=executor, progress=tick)
     elif workers == 1 or len(starts) == 1:
-        runs = []
-        for s, c in zip(starts, children):
-            runs.append(_run_one(objective, s, c, options))
-            if progress is not None:
-                progress()
+        runs = map_tasks(_run_task, tasks, executor="serial", progress=tick)
     else:
         try:
             ctx = multiprocessing.get_context(mp_context)
         except ValueError:
             raise ValueError(f"unknown mp_context {mp_context!r}; valid: {multiprocessing.get_all_start_methods()}") from None
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-            futs = [ex.submit(_run_one, objective, s, c, options) for s, c in zip(starts, children)]
-            runs = []
-            for f in futs:
-                runs.append(f.result())
-                if progress is not None:
-                    progress()
+            runs = map_tasks(_run_task, tasks, executor=ex, progress=tick)
     weights = options.get("weights", getattr(objective, "weights", None))
     best = _pick_best(runs, weights)
     return MultiStartResult(tuple(runs), best, seed if isinstance(seed, (int, np.integer)) else None, workers)

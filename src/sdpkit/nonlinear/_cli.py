@@ -53,6 +53,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         convention: Optional[str] = typer.Option(None, "--convention", help="reference input: held (as the "
                                                  "simulation sees it, default) or continuous"),
         mean_rule: Optional[str] = typer.Option(None, "--mean-rule", help="scan (mu = lambda* - m, default) or reversed"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run the restarts on a Dask cluster: the "
+                                                "scheduler's address (tcp://host:8786); needs pip install 'sdpkit[dask]'"),
+        serial: bool = typer.Option(False, "--serial", help="run the restarts one after the other in this process"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
     ):
         """Search the operator x(k+1) = x(k) + T sum lambda_j x'(k-j) with ARSO on a maneuver.
@@ -107,6 +110,16 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             x0 = np.zeros(terms)
             x0[0] = 1.0
         ARSO(x0, **options)  # validate the options before the (slower) reference
+        import contextlib
+
+        from .._cli_workbench import executor_from_cli
+        from ..executor import executor_session
+
+        spec = executor_from_cli(scheduler, serial, None)
+        if spec is not None and workers is not None:
+            fail("give --workers or one of --scheduler and --serial, not both")
+        stack = contextlib.ExitStack()
+        ex = stack.enter_context(executor_session(spec)) if spec is not None else None
         ref = reference_solution(model, man_obj, T, convention=convention)
         obj = OperatorObjective(model, man_obj, T, startup, ref)
         obj(x0)  # compile before the progress bar starts
@@ -125,10 +138,10 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                     task = prog.add_task("runs", total=n_runs)
                     levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(seed), restarts=restarts,
                                            workers=workers or 1, progress=lambda: prog.advance(task), options=options,
-                                           classical=restarts > 1)
+                                           classical=restarts > 1, executor=ex)
             else:
                 levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(seed), restarts=restarts,
-                                       workers=workers or 1, options=options, classical=restarts > 1)
+                                       workers=workers or 1, options=options, classical=restarts > 1, executor=ex)
             res, runs = levels[-1].result, levels[-1].search.runs
         elif restarts == 1:
             res, runs = _single(obj, x0, seed, options, show)
@@ -142,10 +155,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                               console=Console(stderr=True), transient=True) as prog:
                     task = prog.add_task("runs", total=restarts)
                     ms = arso_multistart(obj, starts, seed=seed, workers=workers, progress=lambda: prog.advance(task),
-                                         **options)
+                                         executor=ex, **options)
             else:
-                ms = arso_multistart(obj, starts, seed=seed, workers=workers, **options)
+                ms = arso_multistart(obj, starts, seed=seed, workers=workers, executor=ex, **options)
             res, runs = ms.best, ms.runs
+        stack.close()
         pct = 100.0 * res.J / np.where(obj.dynamic_range > 0, obj.dynamic_range, np.nan)
         out = {
             "lambdas": res.x.tolist(),

@@ -132,7 +132,8 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
                 if k in settings}
     arso_kw = {k: settings[k] for k in _ARSO_KEYS if k in settings}
     try:
-        study = arso_study(model, progress=ctx.progress, **study_kw, **arso_kw)
+        ex = getattr(ctx, "executor", None)
+        study = arso_study(model, progress=ctx.progress, **study_kw, **arso_kw, **({"executor": ex} if ex else {}))
     except ValueError as exc:
         raise ctx.error("nonlinear", str(exc)) from None
 

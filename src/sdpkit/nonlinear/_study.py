@@ -360,6 +360,7 @@ def arso_study(
     check: Sequence[str] = ("forward-difference", "ab-2", "ab-3", "delayed-tustin", "milne-reynolds", "hamming", "rk-4"),
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     mp_context: str = "spawn",
+    executor: Any = None,
     **arso_options: Any,
 ) -> ARSOStudy:
     """Run the report's ARSO study on ``model`` (see the module docs for the protocol).
@@ -370,6 +371,8 @@ def arso_study(
     (the schedule itself). ``arso_options`` override :data:`DEFAULT_ARSO_OPTIONS`
     (``sigma0``, ``n_reset``, ``n_stop``, ``max_trials``, ``bounds``, ``criterion``...).
     ``progress(description, total)`` returns a function called once per unit of work.
+    ``executor``: what runs the restarts (:func:`sdpkit.executor.map_tasks`; default:
+    ``workers`` local processes); the study is the same whatever runs them.
     """
     t0 = time.perf_counter()
     names = list(model.maneuvers) if maneuvers is None else list(maneuvers)
@@ -411,12 +414,12 @@ def arso_study(
     level_seeds = iter(ss.spawn(len(terms) + len(reopt)))
     levels: dict[tuple[str, int], ARSOLevel] = {}
 
-    executor = None
+    own = executor is None
     if workers is None:
         import os
 
         workers = min(restarts, os.cpu_count() or 1)
-    if workers > 1 and restarts > 1:
+    if own and workers > 1 and restarts > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
@@ -436,7 +439,7 @@ def arso_study(
                                  options=options, classical=classical_starts)
                 levels[(m2, k)] = lev
     finally:
-        if executor is not None:
+        if own and executor is not None:
             executor.shutdown()
 
     perf: dict[tuple[str, str, float], Performance] = {}
