@@ -24,8 +24,9 @@ _app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts name project tables, [system], [wordlength]: no markup
 )
-design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True)
+design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True, rich_markup_mode=None)
 _app.add_typer(design_app, name="design")
 
 #: modules with a ``register(app, design_app)`` function adding their commands.

@@ -162,3 +162,27 @@ def test_cli_envelope(tmp_path):
     proj.write_text(PROJECT.format(model=(EXAMPLES / "pendulum_model.toml").as_posix()).replace("outputs", "outputz"))
     typo = runner.invoke(app, ["envelope", str(proj), "--serial"])
     assert typo.exit_code == 2 and "unknown keys ['outputz']" in typo.output and "Traceback" not in typo.output
+
+
+def test_word_length_is_an_envelope_dimension(model):
+    from sdpkit.precision import error_measure, simulate_linear, step_states
+
+    pts = grid_points({"theta": [0.0, 1.0], "l": [0.3, 0.9]})
+    wl = {"formats": ["binary16", "sdp23"], "methods": ["ab2"], "amplitude": 0.01}
+    st = envelope_study(model, pts, outputs=["theta"], methods=["tustin"], periods=[0.02, 0.1], inputs=INPUTS,
+                        indices=["max"], executor="serial", wordlength=wl)
+    assert "ab2 @ binary16" in st.methods and "ab2 @ sdp23" in st.methods
+    for fmt in wl["formats"]:
+        for T in (0.02, 0.1):
+            vals = []
+            for p in pts:
+                _, A, B = _closed_form(p["theta"], p["l"])
+                N = int(round(10.0 / T))
+                fine = step_states(A, B, 0.01, 10.0 / 4000, 4000)
+                sim = simulate_linear(A, B, 0.01, T, N, method="ab2", format=fmt)
+                vals.append(error_measure(sim.x, step_states(A, B, 0.01, T, N), np.ptp(fine, axis=0))[0])
+            w = st.worst_case(f"ab2 @ {fmt}", T)
+            assert w.index == "wordlength" and w.point == int(np.argmax(vals))
+            assert w.value == pytest.approx(max(vals), rel=1e-6)
+    with pytest.raises(ValueError, match="unknown keys"):
+        envelope_study(model, pts, outputs=["theta"], executor="serial", wordlength={"formats": ["sdp23"], "bits": 3})

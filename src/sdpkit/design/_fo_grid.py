@@ -9,10 +9,13 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import check_size
 from ..methods import check_period
 
 #: points of the default grid (the report's 20 points, 0.035..0.7 of the Nyquist frequency)
 DEFAULT_GRID_COUNT = 20
+#: the most frequencies a grid may have (checked before the grid is allocated)
+MAX_GRID_POINTS = 100_000
 
 
 
@@ -69,6 +72,7 @@ def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:
             a = _num(parts[0], f"grid {spec!r}")
             b = _num(parts[1], f"grid {spec!r}")
             n = _int_count(parts[2], f"grid {spec!r}")
+            check_size(n, MAX_GRID_POINTS, f"grid {spec!r}: the number of frequencies")
             if b < a:
                 raise ValueError(f"grid {spec!r}: stop {b} is below start {a}")
             if n == 1 and b != a:
@@ -81,6 +85,7 @@ def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:
                 w = np.linspace(a, b, n)
         else:
             parts = [p for p in text.replace(",", " ").split() if p]
+            check_size(len(parts), MAX_GRID_POINTS, "the number of grid frequencies")
             w = np.array([_num(p, f"grid {spec!r}") for p in parts], float)
     else:
         try:
@@ -89,6 +94,7 @@ def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:
             raise ValueError(f"grid must be 'start:stop:count', 'log:start:stop:count' or numbers, got {spec!r}") from None
         if w.ndim != 1:
             raise ValueError(f"grid must be one-dimensional, got shape {w.shape}")
+        check_size(w.size, MAX_GRID_POINTS, "the number of grid frequencies")
         if not np.all(np.isfinite(w)):
             raise ValueError("grid contains non-finite frequencies")
     if w.size == 0:

@@ -71,6 +71,10 @@ def _start_poles(mapped: np.ndarray, n_free: int, n_complex: int, r: float) -> n
     return np.where(mag > r, z / np.maximum(mag, 1e-300) * (0.99 * r), z)
 
 
+#: the most zeros or poles a time-domain model may have (checked before the LP is built)
+MAX_TD_ORDER = 50
+
+
 def _structure(sys: LTISystem, T: float, zeros: Any, poles: Any, complex_poles: Any, exact_poles: Any,
                pole_radius: Any, gain_rule: bool) -> _Structure:
     """The cascade of a TD design, with the FO designer's conventions (:func:`~.fo.fo`):
@@ -85,6 +89,10 @@ def _structure(sys: LTISystem, T: float, zeros: Any, poles: Any, complex_poles: 
     n = sys.order
     npl = n if poles is None else _whole(poles, "poles (NP)")
     nz = npl if zeros is None else _whole(zeros, "zeros (NZ)")
+    from .._validate import check_size
+
+    check_size(npl, MAX_TD_ORDER, "poles (NP) of the time-domain model")
+    check_size(nz, MAX_TD_ORDER, "zeros (NZ) of the time-domain model")
     m, S, what = steady_state_target(sys, T)
     sp_ = np.asarray(sys.poles, complex)
     nonzero = sp_[np.abs(sp_) > 1e-12]

@@ -83,7 +83,12 @@ __all__ = [
     "Zone",
     "linear_problem",
     "LinearProblem",
+    "MAX_TD_SAMPLES",
 ]
+
+#: the most sampling instants (over all input classes) a design may fit: the LP has one row
+#: pair per instant (1e7 instants ended in std::bad_alloc inside HiGHS); checked before any is computed
+MAX_TD_SAMPLES = 1_000_000
 
 
 # ---- the designers -------------------------------------------------------------------------------
@@ -141,6 +146,10 @@ def _signature(system, T, zeros, poles, complex_poles, inputs, weights, criterio
     classes = _classes(inputs)
     w = _weights(weights, len(classes))
     tf = _horizon(sys, T, t_final)
+    from .._validate import check_size
+
+    check_size((tf / T + 1.0) * len(classes), MAX_TD_SAMPLES,
+               "the design's samples (t_final / T + 1 per input class)")
     if not isinstance(gain_rule, (bool, np.bool_)):
         raise ValueError(f"gain_rule must be true or false, got {gain_rule!r}")
     st = _structure(sys, T, zeros, poles, complex_poles, exact_poles, pole_radius, bool(gain_rule))

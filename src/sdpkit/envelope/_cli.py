@@ -84,7 +84,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         for m in study.methods:
             cells = []
             for T in study.periods:
-                w = study.worst_case(m, T, study.indices[0])
+                w = study.worst_case(m, T)
                 cells.append(w.flag if w.flag else f"{w.value:.3g} @{w.point}")
             t.add_row(m, *cells)
         Console().print(t)

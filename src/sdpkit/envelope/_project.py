@@ -4,7 +4,8 @@ Keys: ``model`` (a model file, relative to the project file), ``grid`` (name -> 
 values; every combination) and/or ``points`` (a list of tables name -> value), ``outputs``
 (states), ``controls`` (model inputs; default all), ``methods``, ``periods``, ``inputs``,
 ``indices``, ``t_final``, ``reference`` (as in ``[study]``), ``budget`` (e.g.
-``{ max = 1e-5 }``), ``trim_tolerance``.
+``{ max = 1e-5 }``), ``trim_tolerance``, ``wordlength`` (a table: ``formats``, ``methods``,
+``rounding``, ``amplitude``: word length as one more dimension of the envelope).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from ._study import EnvelopeStudy, envelope_study
 __all__ = ["KEYS", "study_from_table", "study_sections", "project_section"]
 
 KEYS = {"model", "grid", "points", "outputs", "controls", "methods", "periods", "inputs", "indices", "t_final",
-        "reference", "budget", "trim_tolerance"}
+        "reference", "budget", "trim_tolerance", "wordlength"}
 
 
 def study_from_table(table: Mapping[str, Any], ctx) -> EnvelopeStudy:
@@ -66,6 +67,7 @@ def study_from_table(table: Mapping[str, Any], ctx) -> EnvelopeStudy:
             reference=str(t.get("reference", "exact")),
             budget=t.get("budget"),
             trim_tolerance=tol,
+            wordlength=t.get("wordlength"),
             executor=ctx.executor if ctx.executor is not None else "processes",
             journal=ctx.journal,
             stage="envelope." + hashlib.sha256(path.read_bytes()).hexdigest()[:16],

@@ -32,7 +32,8 @@ from ..errors import InputError
 from ..executor import map_tasks
 from ._point import OperatingPoint, operating_point
 
-__all__ = ["EnvelopeStudy", "EnvelopeRecord", "WorstCase", "EnvelopeBudget", "envelope_study"]
+__all__ = ["EnvelopeStudy", "EnvelopeRecord", "WorstCase", "EnvelopeBudget", "envelope_study", "check_wordlength",
+           "WORDLENGTH_INDEX"]
 
 
 @dataclass(frozen=True)
@@ -103,11 +104,15 @@ class EnvelopeStudy:
     executor: str = ""
 
     def worst_case(self, method: str, T: float, index: str | None = None) -> WorstCase:
-        index = index or self.indices[0]
-        for w in self.worst:
-            if w.method == method and w.T == T and w.index == index:
+        """The worst case of ``method`` at ``T`` for ``index`` (default: the first index, or
+        the word-length index for a word-length label such as ``"ab2 @ sdp23"``)."""
+        found = [w for w in self.worst if w.method == method and w.T == T]
+        for w in found:
+            if w.index == (index or self.indices[0]):
                 return w
-        raise KeyError(f"no worst case for {method!r} at T = {T} ({index})")
+        if index is None and found:
+            return found[0]
+        raise KeyError(f"no worst case for {method!r} at T = {T} ({index or self.indices[0]})")
 
     @property
     def best(self) -> EnvelopeBudget | None:
@@ -150,12 +155,72 @@ def _sweep_point(system, methods, periods, inputs, indices, t_final, reference):
 
 def _point_task(task) -> dict[str, Any]:
     """Trim, linearize and sweep one point (an executor task; JSON-able result)."""
-    model, values, ci, oi, methods, periods, inputs, indices, t_final, reference, tol = task
+    model, values, ci, oi, methods, periods, inputs, indices, t_final, reference, tol, wl = task
     op = operating_point(model, values, tolerance=tol)
     res, notes = _sweep_point(_system(op.A, op.B, ci, oi), methods, periods, inputs, indices, t_final, reference)
+    records = [[r.method, r.T, r.input, r.channel, r.index, r.value, r.flag] for r in res.records]
+    if wl is not None:
+        records += _wordlength_records(op.A, op.B[:, ci], oi, periods, t_final, wl)
     return {"x": op.x.tolist(), "u": op.u.tolist(), "p": op.p.tolist(), "residual": op.residual,
-            "A": op.A.tolist(), "B": op.B.tolist(), "notes": notes,
-            "records": [[r.method, r.T, r.input, r.channel, r.index, r.value, r.flag] for r in res.records]}
+            "A": op.A.tolist(), "B": op.B.tolist(), "notes": notes, "records": records}
+
+
+#: the error index of the word-length dimension: sdpkit.precision's error measure (mean
+#: |x(k) - x(kT)| over the steps / the state's range), averaged over the output states
+WORDLENGTH_INDEX = "wordlength"
+_WL_KEYS = {"formats", "methods", "rounding", "amplitude", "startup"}
+
+
+def check_wordlength(spec: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """The ``wordlength`` option checked: ``formats`` (names of :func:`sdpkit.precision.formats`),
+    ``methods`` (its integrators, default ``["ab2"]``), ``rounding`` (default nearest),
+    ``amplitude`` of the step on every control (default 1), ``startup`` (default rk4)."""
+    if spec is None:
+        return None
+    from .._validate import as_list
+    from ..precision import get_format, get_integrator
+    from ..precision._formats import canonical_rounding
+
+    if not isinstance(spec, Mapping):
+        raise InputError(f"wordlength must be a table (formats, methods, rounding, amplitude), got {spec!r}")
+    bad = set(spec) - _WL_KEYS
+    if bad:
+        raise InputError(f"wordlength: unknown keys {sorted(bad)}; valid keys: {sorted(_WL_KEYS)}")
+    if "formats" not in spec:
+        raise InputError("wordlength needs formats = [...] (e.g. [\"binary32\", \"sdp23\"])")
+    formats = [get_format(f).name for f in as_list(spec["formats"], "wordlength.formats")]
+    methods = [get_integrator(m).name for m in as_list(spec.get("methods", ["ab2"]), "wordlength.methods")]
+    if not formats or not methods:
+        raise InputError("wordlength.formats and wordlength.methods must each name at least one entry")
+    amp = spec.get("amplitude", 1.0)
+    if isinstance(amp, bool) or not isinstance(amp, (int, float)) or not math.isfinite(amp) or amp == 0:
+        raise InputError(f"wordlength.amplitude must be a non-zero finite number, got {amp!r}")
+    return {"formats": formats, "methods": methods, "rounding": canonical_rounding(spec.get("rounding", "nearest")),
+            "amplitude": float(amp), "startup": str(spec.get("startup", "rk4"))}
+
+
+def _wordlength_records(A, B, oi, periods, t_final, wl) -> list[list[Any]]:
+    """Per integrator x format x period: the step response of ``dx' = A dx + B du`` run in
+    the format's arithmetic (:func:`sdpkit.precision.simulate_linear`) against the exact one."""
+    from ..precision import error_measure, simulate_linear, step_states
+
+    amp = wl["amplitude"]
+    with np.errstate(over="ignore", invalid="ignore"):
+        fine = step_states(A, B, amp, t_final / 4000, 4000)
+        ranges = fine.max(axis=0) - fine.min(axis=0)
+    out = []
+    for m in wl["methods"]:
+        for f in wl["formats"]:
+            for T in periods:
+                N = max(1, int(round(t_final / T)))
+                with np.errstate(over="ignore", invalid="ignore"):
+                    sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=wl["rounding"],
+                                          startup=wl["startup"])
+                    e = error_measure(sim.x, step_states(A, B, amp, T, N), ranges)[oi]
+                v = float(np.mean(e))
+                flag = "" if math.isfinite(v) else "diverged"
+                out.append([f"{m} @ {f}", T, f"step({amp:g})", "", WORDLENGTH_INDEX, v, flag])
+    return out
 
 
 def _ratio_task(task) -> dict[str, float]:
@@ -285,6 +350,7 @@ def envelope_study(
     reference: str = "exact",
     budget: Any = None,
     trim_tolerance: float | None = None,
+    wordlength: Mapping[str, Any] | None = None,
     executor: Any = "processes",
     workers: int | None = None,
     journal: Any = None,
@@ -297,7 +363,11 @@ def envelope_study(
     ``outputs``: the states studied; ``controls``: the model inputs driving them (default
     all). ``methods``/``periods``/``inputs``/``indices``/``t_final``/``reference``: as
     for :func:`sdpkit.sweep`. ``budget``: e.g. ``{"mse": 1e-6}`` for the largest T meeting
-    it everywhere. ``executor``/``workers``/``journal``: see :func:`sdpkit.executor.map_tasks`.
+    it everywhere. ``wordlength`` (:func:`check_wordlength`): word length as one more
+    dimension, each point's linearization also run in those formats' arithmetic by those
+    integrators at every period (index ``"wordlength"``, methods labelled ``"ab2 @ sdp23"``;
+    worst cases, not the budget). ``executor``/``workers``/``journal``: see
+    :func:`sdpkit.executor.map_tasks`.
     """
     from ..methods import check_period
     from ..signals import signal_from_spec
@@ -334,7 +404,13 @@ def envelope_study(
 
     _sweep_point(tf([1.0], [1.0, 1.0]), list(methods), Ts, sigs, idx, t_final, reference)
     tick = progress("envelope points", len(pts)) if progress is not None else None
-    tasks = [(model, p, ci, oi, list(methods), Ts, sigs, idx, float(t_final), reference, trim_tolerance) for p in pts]
+    wl = check_wordlength(wordlength)
+    if wl is not None:
+        from .._validate import check_size
+
+        check_size(float(t_final) / min(Ts), 20_000_000, "wordlength: the steps t_final / T")
+    tasks = [(model, p, ci, oi, list(methods), Ts, sigs, idx, float(t_final), reference, trim_tolerance, wl)
+             for p in pts]
     raw = map_tasks(_point_task, tasks, executor=executor, workers=workers, journal=journal, stage=f"{stage}.points",
                     progress=tick)
     ops, records, notes = [], [], []
@@ -345,6 +421,8 @@ def envelope_study(
         records += [EnvelopeRecord(k, *rec) for rec in r["records"]]
         notes += r["notes"]
     worst = _worst(records, labels, Ts, idx)
+    if wl is not None:
+        worst += _worst(records, [f"{m} @ {f}" for m in wl["methods"] for f in wl["formats"]], Ts, [WORDLENGTH_INDEX])
     budgets: list[EnvelopeBudget] = []
     if bud is not None:
         budgets = _budget_search(ops, records, labels, list(methods), Ts, sigs, bud, float(t_final), reference, ci, oi,
@@ -353,6 +431,8 @@ def envelope_study(
     shown = uniq[:10] + ([f"... and {len(uniq) - 10} other notes"] if len(uniq) > 10 else [])
     from ..executor import describe_executor
 
+    if wl is not None:
+        labels = labels + [f"{m} @ {f}" for m in wl["methods"] for f in wl["formats"]]
     return EnvelopeStudy(model.name, tuple(ops), tuple(ctl), tuple(outs), tuple(labels), tuple(Ts),
                          tuple(s.label for s in sigs), tuple(idx), float(t_final), tuple(records), tuple(worst),
                          bud, tuple(budgets), tuple(shown), describe_executor(executor))

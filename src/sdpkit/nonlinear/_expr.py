@@ -192,6 +192,10 @@ def _parse_expr(text: Any, namespace: Mapping[str, Any], where: _Where, table: s
         if bad:
             what = "an imaginary value" if bad[0] is sp.I else f"the non-finite (infinite or undefined) value {bad[0]}"
             raise where.err(table, key, f"{text!r} contains {what} (a real model cannot use it)")
+        const = _overflowing_constant(expr)
+        if const is not None:
+            raise where.err(table, key, f"the constant {const} in {text!r} is beyond floating point "
+                            "(its value overflows a double)")
         return expr
     except ModelFileError:
         raise
@@ -199,3 +203,25 @@ def _parse_expr(text: Any, namespace: Mapping[str, Any], where: _Where, table: s
         raise where.err(table, key, "expression nested too deeply to be read") from None
     except Exception as exc:  # sympy can fail on odd input (e.g. 0**-1): never show its traceback
         raise where.err(table, key, f"cannot build {text!r}: {type(exc).__name__}: {exc}") from None
+
+
+def _overflowing_constant(expr):
+    """The first maximal constant sub-expression (no symbols) of ``expr`` whose value is
+    not a finite double (``exp(710)``), or None."""
+    import sympy as sp
+
+    if expr.is_Atom:
+        if expr.is_Number and expr.is_finite and not math.isfinite(float(expr)):
+            return expr
+        return None
+    if not expr.free_symbols:
+        try:
+            v = complex(sp.N(expr, 20))
+        except (TypeError, ValueError, OverflowError):
+            return None
+        return None if (math.isfinite(v.real) and math.isfinite(v.imag)) else expr
+    for a in expr.args:
+        c = _overflowing_constant(a)
+        if c is not None:
+            return c
+    return None

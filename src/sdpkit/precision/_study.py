@@ -28,6 +28,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._validate import check_size
+from ..errors import InputError
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
 from ._reference import step_states
@@ -43,6 +45,9 @@ __all__ = [
     "wordlength_study",
     "DEFAULT_CLAIM",
 ]
+
+#: the most steps (t_final / T) one simulation of the study may take, claim cases included
+MAX_STEPS = 20_000_000
 
 
 def error_measure(x: np.ndarray, x_ref: np.ndarray, ranges: np.ndarray) -> np.ndarray:
@@ -248,9 +253,7 @@ def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) ->
         raise ValueError("the steps T must be positive finite numbers")
     if arr[-1] > t_final:
         raise ValueError(f"the largest step {arr[-1]:g} s exceeds t_final = {t_final:g} s")
-    n_max = t_final / arr[0]
-    if n_max > 2e7:
-        raise ValueError(f"the smallest step {arr[0]:g} s needs {n_max:.3g} steps; at most 2e7 are supported")
+    check_size(t_final / arr[0], MAX_STEPS, f"the steps t_final / T of the smallest step {arr[0]:g} s")
     return arr
 
 
@@ -315,10 +318,16 @@ def wordlength_study(
             raise ValueError("claim must be a table with exactly 'fast' and 'slow'")
         cl_fast = _claim_case(claim["fast"], "fast")
         cl_slow = _claim_case(claim["slow"], "slow")
+        for case, what in ((cl_fast, "fast"), (cl_slow, "slow")):
+            check_size(t_final / case.T, MAX_STEPS, f"claim.{what}: the steps t_final / T")
 
     w_c = characteristic_frequency(A)
-    fine = step_states(A, B, amp, t_final / 4000, 4000)
-    ranges = fine.max(axis=0) - fine.min(axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        fine = step_states(A, B, amp, t_final / 4000, 4000)
+        ranges = fine.max(axis=0) - fine.min(axis=0)
+    if not (np.all(np.isfinite(fine)) and np.all(np.isfinite(ranges))):
+        raise InputError(f"amplitude = {amp:g}: the exact response overflows floating point over t_final = "
+                         f"{t_final:g} s; use a moderate amplitude (the errors are relative to each state's range)")
 
     configs = [(m, f, r) for m in meths for f in fmts for r in rnds]
     total = len(configs) * hs.size + (2 if cl_fast else 0)
@@ -350,8 +359,13 @@ def wordlength_study(
         curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
         model = error_model(m.order, w_c, u=f.unit_roundoff(r))
         models[(m.name, f.name, r)] = model
-        j = int(np.argmin(tot))
-        js = np.argmin(E, axis=0)
+        if not np.any(np.isfinite(tot)):
+            raise InputError(f"{m.name} in {f.name} ({r} rounding): no step from {hs[0]:g} to {hs[-1]:g} s gives a "
+                             "finite error (every run overflowed or diverged), so there is no optimum; use a wider "
+                             "format, a moderate amplitude or other steps")
+        tot_f = np.where(np.isfinite(tot), tot, np.inf)
+        j = int(np.argmin(tot_f))
+        js = np.argmin(np.where(np.isfinite(E), E, np.inf), axis=0)
         optima.append(
             Optimum(
                 method=m.name,
