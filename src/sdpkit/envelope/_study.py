@@ -411,22 +411,29 @@ def envelope_study(
         check_size(float(t_final) / min(Ts), 20_000_000, "wordlength: the steps t_final / T")
     tasks = [(model, p, ci, oi, list(methods), Ts, sigs, idx, float(t_final), reference, trim_tolerance, wl)
              for p in pts]
-    raw = map_tasks(_point_task, tasks, executor=executor, workers=workers, journal=journal, stage=f"{stage}.points",
-                    progress=tick)
-    ops, records, notes = [], [], []
-    for k, (p, r) in enumerate(zip(pts, raw)):
-        ops.append(OperatingPoint(p, np.array(r["x"]), np.array(r["u"]), np.array(r["p"]), float(r["residual"]),
-                                  np.array(r["A"], dtype=float).reshape(len(states), len(states)),
-                                  np.array(r["B"], dtype=float).reshape(len(states), len(model.inputs))))
-        records += [EnvelopeRecord(k, *rec) for rec in r["records"]]
-        notes += r["notes"]
-    worst = _worst(records, labels, Ts, idx)
-    if wl is not None:
-        worst += _worst(records, [f"{m} @ {f}" for m in wl["methods"] for f in wl["formats"]], Ts, [WORDLENGTH_INDEX])
-    budgets: list[EnvelopeBudget] = []
-    if bud is not None:
-        budgets = _budget_search(ops, records, labels, list(methods), Ts, sigs, bud, float(t_final), reference, ci, oi,
-                                 executor, workers, journal, stage, progress)
+    from contextlib import ExitStack
+
+    from ..executor import executor_session
+
+    with ExitStack() as stack:  # one pool (or client) for the points and every budget round
+        ex = (stack.enter_context(executor_session(executor, workers))
+              if isinstance(executor, str) and executor != "serial" else executor)
+        raw = map_tasks(_point_task, tasks, executor=ex, workers=workers, journal=journal, stage=f"{stage}.points",
+                        progress=tick)
+        ops, records, notes = [], [], []
+        for k, (p, r) in enumerate(zip(pts, raw)):
+            ops.append(OperatingPoint(p, np.array(r["x"]), np.array(r["u"]), np.array(r["p"]), float(r["residual"]),
+                                      np.array(r["A"], dtype=float).reshape(len(states), len(states)),
+                                      np.array(r["B"], dtype=float).reshape(len(states), len(model.inputs))))
+            records += [EnvelopeRecord(k, *rec) for rec in r["records"]]
+            notes += r["notes"]
+        worst = _worst(records, labels, Ts, idx)
+        if wl is not None:
+            worst += _worst(records, [f"{m} @ {f}" for m in wl["methods"] for f in wl["formats"]], Ts, [WORDLENGTH_INDEX])
+        budgets: list[EnvelopeBudget] = []
+        if bud is not None:
+            budgets = _budget_search(ops, records, labels, list(methods), Ts, sigs, bud, float(t_final), reference, ci, oi,
+                                     ex, workers, journal, stage, progress)
     uniq = list(dict.fromkeys(notes))
     shown = uniq[:10] + ([f"... and {len(uniq) - 10} other notes"] if len(uniq) > 10 else [])
     from ..executor import describe_executor
