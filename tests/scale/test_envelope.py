@@ -165,7 +165,8 @@ def test_cli_envelope(tmp_path):
 
 
 def test_word_length_is_an_envelope_dimension(model):
-    from sdpkit.precision import error_measure, simulate_linear, step_states
+    from sdpkit.precision import error_measure, simulate_linear
+    from sdpkit.reference import uniform_states as step_states
 
     pts = grid_points({"theta": [0.0, 1.0], "l": [0.3, 0.9]})
     wl = {"formats": ["binary16", "sdp23"], "methods": ["ab2"], "amplitude": 0.01}

@@ -202,7 +202,8 @@ def check_wordlength(spec: Mapping[str, Any] | None) -> dict[str, Any] | None:
 def _wordlength_records(A, B, oi, periods, t_final, wl) -> list[list[Any]]:
     """Per integrator x format x period: the step response of ``dx' = A dx + B du`` run in
     the format's arithmetic (:func:`sdpkit.precision.simulate_linear`) against the exact one."""
-    from ..precision import error_measure, simulate_linear, step_states
+    from ..precision import error_measure, simulate_linear
+    from ..reference import uniform_states as step_states
 
     amp = wl["amplitude"]
     with np.errstate(over="ignore", invalid="ignore"):
