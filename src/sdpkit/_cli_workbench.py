@@ -346,6 +346,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
         resume: bool = typer.Option(False, "--resume", help=RESUME_HELP),
         json_out: bool = typer.Option(False, "--json", help="print the list of files written (and the notes) as JSON"),
+        pdf: bool = typer.Option(False, "--pdf", help="also write report.pdf (needs a headless Chromium or Chrome)"),
     ):
         """Run a whole study from a TOML project file and write its report.
 
@@ -354,6 +355,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         --scheduler, here with --serial; finished tasks are journaled so --resume
         continues an interrupted run."""
         import json
+        import os
 
         import matplotlib
 
@@ -369,8 +371,10 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
         spec = executor_from_cli(scheduler, serial, workers)
         with sdpkit_notes() as notes, rich_progress(not json_out) as prog, executor_session(spec, workers) as ex:
-            files = run_project(project, out, progress=prog, overrides=overrides, executor=ex, resume=resume,
-                                journal=True)
+            # the PNGs render over one process per CPU unless SDPKIT_RENDER_JOBS says otherwise
+            jobs = None if os.environ.get("SDPKIT_RENDER_JOBS", "").strip() else 0
+            files = run_project(project, out, progress=prog, overrides=overrides, pdf=pdf, jobs=jobs, executor=ex,
+                                resume=resume, journal=True)
         try:
             secs = json.loads(Path(files["results.json"]).read_text())["sections"]
         except (KeyError, OSError, ValueError):

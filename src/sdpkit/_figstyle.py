@@ -37,7 +37,7 @@ LINESTYLES = ("-", "--", "-.", ":")
 #: the style tuples are pairwise distinct up to this many series
 MAX_DISTINCT = len(PALETTE) * len(LINESTYLES)
 #: the exact / reference trace: black, thick, under the others
-EXACT = {"color": "k", "lw": 1.7, "zorder": 1.5}
+EXACT: dict[str, Any] = {"color": "k", "lw": 1.7, "zorder": 1.5}
 FONT = {"title": 10.0, "label": 9.0, "tick": 8.0, "legend": 7.5, "foot": 7.5}
 #: the resolution figures are laid out at, and rendered at by :func:`sdpkit._figrender.render_png`:
 #: text widths do not scale exactly with the resolution (hinting), so measure where you render
@@ -138,7 +138,7 @@ def new_figure(rows: int = 1, cols: int = 1, *, width: float = 5.8, height: floa
         for c in range(cols):
             share = axes[0, c] if (sharex and r > 0) else None
             ax = fig.add_axes((0.1, 0.1, 0.5, 0.5), sharex=share)
-            ax.tick_params(labelsize=FONT["tick"])
+            ax.tick_params(which="both", labelsize=FONT["tick"])
             ax.grid(True, which="major", alpha=0.3, lw=0.6)
             if aspect_equal:
                 ax.set_aspect("equal", adjustable="datalim")

@@ -227,12 +227,15 @@ def run_fingerprint(path: str | Path, overrides: Mapping[str, Any] | None = None
 
 
 def run_project(path: str | Path, out_dir: str | Path, progress=None,
-                overrides: Mapping[str, Mapping[str, Any]] | None = None, *, executor: Any = None,
-                resume: bool = False, journal: bool = False) -> dict[str, Path]:
+                overrides: Mapping[str, Mapping[str, Any]] | None = None, pdf: bool = False,
+                jobs: int | None = None, *, executor: Any = None, resume: bool = False,
+                journal: bool = False) -> dict[str, Path]:
     """Run a project file and write its report into ``out_dir``; returns the files written.
 
     All computation happens before the first file is written: a failing study leaves an
-    existing report untouched (and a bad ``out_dir`` is refused before any work).
+    existing report untouched (and a bad ``out_dir``, or ``pdf=True`` without a headless
+    Chromium, is refused before any work). ``pdf``: also write ``report.pdf``; ``jobs``:
+    processes rendering the PNGs (see :func:`sdpkit.report.write_report`).
     ``executor``: what the studies run their grids on (:mod:`sdpkit.executor`).
     ``journal`` (or ``resume``): keep finished tasks in :func:`journal_path` as they finish;
     ``resume``: take the tasks already there from an interrupted run of the same project
@@ -241,6 +244,11 @@ def run_project(path: str | Path, out_dir: str | Path, progress=None,
     from ._io import check_out_path
 
     check_out_path(out_dir, folder=True)
+    if pdf:
+        from .report._pdf import NO_BROWSER, PdfError, find_browser
+
+        if find_browser() is None:
+            raise PdfError(NO_BROWSER)
     jr = None
     if journal or resume:
         from .executor import Journal
@@ -248,7 +256,7 @@ def run_project(path: str | Path, out_dir: str | Path, progress=None,
         load_project(path)
         jr = Journal(journal_path(out_dir), run_fingerprint(path, overrides), resume=resume)
     title, sections = project_sections(path, progress=progress, overrides=overrides, executor=executor, journal=jr)
-    files = write_report(out_dir, title, sections, extra={"project": str(Path(path))})
+    files = write_report(out_dir, title, sections, extra={"project": str(Path(path))}, pdf=pdf, jobs=jobs)
     if jr is not None:
         jr.remove()
     return files
