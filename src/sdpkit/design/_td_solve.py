@@ -94,6 +94,31 @@ def constrained_lstsq(P: np.ndarray, r: np.ndarray, eq: tuple[np.ndarray, float]
     return theta0 + Z @ v
 
 
+def _qr_lstsq(P: np.ndarray, r: np.ndarray, eq) -> np.ndarray:
+    """Least squares by Householder QR with no rank truncation (the gain rule by the
+    null-space method): its residual is near the least one however ill-conditioned ``P``
+    (backward stability), where a truncated solve drops directions at rounding level of the
+    largest that still matter at the level of a near-exact fit."""
+    p = P.shape[1]
+    if eq is None:
+        theta0, Z = np.zeros(p), np.eye(p)
+    else:
+        g = np.asarray(eq[0], float)
+        ng = float(np.linalg.norm(g))
+        if ng == 0:
+            raise ValueError("the gain-rule row is zero; the equality cannot be imposed")
+        gn = g / ng
+        theta0 = gn * (eq[1] / ng)
+        Qg, _ = np.linalg.qr(np.column_stack([gn, np.eye(p)]))
+        Z = Qg[:, 1:p]
+    Q, R = np.linalg.qr(P @ Z)
+    d = np.abs(np.diag(R))
+    if not d.size or not np.all(d > 0) or not np.all(np.isfinite(d)):
+        return constrained_lstsq(P, r, eq)
+    v = sla.solve_triangular(R, Q.T @ (r - P @ theta0))
+    return theta0 + Z @ v
+
+
 def _lp(c, A_ub, b_ub, A_eq, b_eq, bounds):
     res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=_HIGHS)
     if res.status != 0:
@@ -113,8 +138,8 @@ def _minmax(P: np.ndarray, r: np.ndarray, eq) -> LinearSolution:
     absolute, so where the optimal error is 1e-7 of the response (20,000 samples of a smooth
     input) the optimum is found to only about 1e-4 of itself; and its size grows with the
     samples. So the LP in the SVD basis of the response comes first (it keeps exact fits
-    with small coefficients), the least-squares solution replaces it where better, and an
-    LP solves for the correction, whose targets (the residual) are then O(1) after scaling; a second pass
+    with small coefficients), a least-squares solution (truncated, or by untruncated QR)
+    replaces it where better, and an LP solves for the correction, whose targets (the residual) are then O(1) after scaling; a second pass
     recentres at that answer. Each pass generates constraints: the LP runs over a subset of
     the samples (evenly spaced plus the largest residuals), the full residual is checked,
     and the most violated samples are added until none exceeds the subset's optimum. The
@@ -129,10 +154,10 @@ def _minmax(P: np.ndarray, r: np.ndarray, eq) -> LinearSolution:
     floor = 1e3 * np.finfo(float).eps * float(np.max(np.abs(r)))
     sol, rounds, its = _generated(P, r, eq, lambda Ps, rs, e: _full_lp(Ps, rs, "minmax", e))
     theta, best = sol.theta, sol.value
-    ls = constrained_lstsq(P, r, eq)
-    val = criterion_value(P @ ls - r, "minmax")
-    if val < best - floor:
-        theta, best = ls, val
+    for ls in (constrained_lstsq(P, r, eq), _qr_lstsq(P, r, eq)):
+        val = criterion_value(P @ ls - r, "minmax")
+        if val < best - floor:
+            theta, best = ls, val
     eq0 = None if eq is None else (eq[0], 0.0)
     for _pass in range(3):
         res = r - P @ theta
