@@ -57,6 +57,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         convention: Optional[str] = typer.Option(None, "--convention", help="reference input: held (as the "
                                                  "simulation sees it, default) or continuous"),
         mean_rule: Optional[str] = typer.Option(None, "--mean-rule", help="scan (mu = lambda* - m, default) or reversed"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run the restarts on a Dask cluster: the "
+                                                "scheduler's address (tcp://host:8786); needs pip install 'sdpkit[dask]'"),
+        serial: bool = typer.Option(False, "--serial", help="run the restarts one after the other in this process"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
     ):
@@ -113,6 +116,16 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             x0 = np.zeros(terms)
             x0[0] = 1.0
         ARSO(x0, **options)  # validate the options before the (slower) reference
+        import contextlib
+
+        from .._cli_workbench import executor_from_cli
+        from ..executor import executor_session
+
+        spec = executor_from_cli(scheduler, serial, None)
+        if spec is not None and workers is not None:
+            fail("give --workers or one of --scheduler and --serial, not both")
+        stack = contextlib.ExitStack()
+        ex = stack.enter_context(executor_session(spec)) if spec is not None else None
         ref = reference_solution(model, man_obj, T, convention=convention)
         obj = OperatorObjective(model, man_obj, T, startup, ref)
         nested = start is None and not flat
@@ -123,13 +136,15 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                 levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(seed), restarts=restarts,
                                        workers=workers or 1, progress=prog(f"ARSO-1 .. ARSO-{terms} runs",
                                                                            terms * restarts),
-                                       options=options, classical=restarts > 1)
+                                       options=options, classical=restarts > 1, executor=ex)
                 res, runs = levels[-1].result, levels[-1].search.runs
             elif restarts == 1:
                 res, runs = _single(obj, x0, seed, options, prog)
             else:
-                ms = arso_multistart(obj, [x0] * restarts, seed=seed, workers=workers, progress=prog, **options)
+                ms = arso_multistart(obj, [x0] * restarts, seed=seed, workers=workers, progress=prog,
+                                     executor=ex, **options)
                 res, runs = ms.best, ms.runs
+        stack.close()
         pct = 100.0 * res.J / np.where(obj.dynamic_range > 0, obj.dynamic_range, np.nan)
         out = {
             "lambdas": res.x.tolist(),
