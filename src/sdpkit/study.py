@@ -460,7 +460,7 @@ def sweep(
     ``indices``: names from :data:`sdpkit.metrics.INDICES`. ``t_final``: horizon in s
     (every period must fit at least twice). ``progress``: True, False, None (shown on a
     terminal or in a notebook), a :class:`sdpkit.Progress` or a callable (see
-    :mod:`sdpkit._progress`); one unit per (method, period). ``frame_delay``: every model's
+    :mod:`sdpkit._progress`); one unit per period. ``frame_delay``: every model's
     output used that many frames late (a real-time simulator's computation delay, measured
     with the rest); ``phase_at``: a frequency of interest in rad/s whose phase error (and its
     time delay) each record's note reports (see :func:`sdpkit.delays.add_frame_delay`).
@@ -503,7 +503,7 @@ def sweep(
                          "(the limit is 50,000,000 samples in all)")
     if plan.loop is not None and plan.loop.sampled and reference_method != "exact":
         raise ValueError("a sampled-data loop's reference is the exact hybrid loop; reference must be 'exact'")
-    advance = progress("sweep", len(specs) * len(Ts)) if progress else (lambda: None)
+    advance = progress("sweep", len(Ts)) if progress else (lambda: None)
 
     diags: list[dg.Diagnostic] = list(dg.check_horizon(max(Ts), t_final))
     records: list[SweepRecord] = []

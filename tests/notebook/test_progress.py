@@ -144,7 +144,7 @@ def test_api_progress_on_sweep_and_run_project(tmp_path):
     calls = []
     res = sweep(tf([1.0], [1.0, 1.0]), ["zoh", "tustin"], [0.1, 0.2], [{"kind": "step"}], t_final=2.0,
                 progress=lambda d, n: (calls.append((d, n)), lambda: calls.append(1))[1])
-    assert calls[0] == ("sweep", 4) and calls.count(1) == 4 and len(res.records) == 4
+    assert calls[0] == ("sweep", 2) and calls.count(1) == 2 and len(res.records) == 4
     buf = io.StringIO()
     files = run_project(EXAMPLES / "first_order.toml", tmp_path / "out", progress=Progress("plain", stream=buf))
     lines = buf.getvalue().splitlines()
@@ -169,7 +169,7 @@ def test_api_progress_on_designs_and_studies():
 def test_cli_plain_lines_when_piped_and_silent_with_quiet_or_json():
     args = ["sweep", "--num", "1", "--den", "1 1", "--periods", "0.1,0.2", "--t-final", "2"]
     r = sdp(*args)
-    assert "sweep: 6/6 in " in r.stderr and "Traceback" not in r.stderr
+    assert "sweep: 2/2 in " in r.stderr and "Traceback" not in r.stderr
     assert "sweep: " not in sdp(*args, "--quiet").stderr
     q = sdp(*args, "--json")
     assert "sweep: " not in q.stderr

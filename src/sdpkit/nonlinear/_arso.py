@@ -492,7 +492,6 @@ def arso_multistart(
     from ..executor import map_tasks
 
     tasks = [(objective, s, c, options) for s, c in zip(starts, children)]
-    tick = progress if progress is not None else None
     if executor is not None:
         runs = map_tasks(_run_task, tasks, executor=executor, progress=tick)
     elif workers == 1 or len(starts) == 1:
