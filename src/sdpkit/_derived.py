@@ -170,7 +170,7 @@ def sos_eval(sos: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 def _pair(z: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
-    from .systems import pair_conjugates
+    from ._realization import pair_conjugates
 
     try:
         return pair_conjugates(z, "zeros", tol=tol)
@@ -188,7 +188,7 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     if poles is None:
         poles = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
         try:
-            from .systems import pair_conjugates
+            from ._realization import pair_conjugates
 
             poles = pair_conjugates(poles, "poles", tol=1e-7)
         except ValueError:
@@ -202,8 +202,7 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     if len(h) == 0:  # pragma: no cover - poles everywhere we look
         pts = (np.exp(1j * np.linspace(0.1, 3.0, 7)) * 1.1) if domain == "z" else 1j * np.linspace(0.1, 10, 7)
         h, s = ss_eval(A, B, C, D, pts)
-    weight = 1.0 / np.maximum(1.0, s / np.maximum(np.abs(h), 1e-300))
-    weight = weight / np.max(weight)
+    weight = _weight(h, s)
     best = None
     if given is not None:
         gz, gp, gk = (np.asarray(given[0], complex), np.asarray(given[1], complex), float(given[2]))
@@ -212,70 +211,175 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
         if chk.reliable:
             return gz, gp, gk, chk, (pts, h, s)
         best = (gz, gp, gk, chk)
-    n = A.shape[0]
     if np.all(h == 0):
         return np.zeros(0, complex), poles, 0.0, DerivedCheck(0.0, TOL, True, "zero system", len(pts)), (pts, h, s)
-    stair = staircase(A, B, C, D)
-    # first guess: deflate while d_j is rounding-level next to |b_j| |c_j| (balanced)
-    j0 = len(stair) - 1
-    for j, (Aj, bj, cj, dj) in enumerate(stair):
-        if abs(dj) > 1e-10 * max(float(np.linalg.norm(bj) * np.linalg.norm(cj)), 1e-300) or Aj.shape[0] == 0:
-            j0 = j
-            break
-    order = [j0]
-    for dj in range(1, 3 if n > 24 else 5):
-        order += [j0 + dj, j0 - dj]
-    order = [j for j in order if 0 <= j < len(stair)]
+    found = staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain)
+    if found is not None:
+        zj, k, chk = found
+        if chk.reliable:
+            if best is not None:
+                chk = DerivedCheck(chk.error, chk.tolerance, True, chk.route + " (the method's zpk disagreed)",
+                                   chk.points, chk.deflated)
+            return zj, poles, k, chk, (pts, h, s)
+        if best is None or chk.error / chk.tolerance < best[3].error / best[3].tolerance:
+            best = (zj, poles, k, chk)
+    if domain == "z":
+        got = _deflated(A, B, C, D, pts, h, s, weight)
+        if got is not None:
+            return (*got, (pts, h, s))
+    if best is None:
+        return None, poles, None, DerivedCheck(float("inf"), TOL, False, "none", len(pts)), (pts, h, s)
+    return (*best, (pts, h, s))
+
+
+def dense_agrees(A, B, C, D, zeros, poles, gain, domain: str = "z") -> tuple[bool, float]:
+    """Whether a zpk agrees with the state space on the dense grid (held to TOL, not TOL / MARGIN)."""
+    from ._modal import dense_points
+
+    pts = dense_points(domain, poles)
+    h, s = ss_eval(A, B, C, D, pts)
+    e, tol = response_error(zpk_eval(zeros, poles, gain, pts), h, s)
+    return bool(e <= MARGIN * tol), e
+
+
+def _weight(h, s):
+    w = 1.0 / np.maximum(1.0, s / np.maximum(np.abs(h), 1e-300))
+    return w / np.max(w)
+
+
+def _deflated(A, B, C, D, pts, h, s, weight, ref=None):
+    """The retry for a model with a spurious cluster of poles at z = 0 (see :mod:`sdpkit._modal`).
+
+    ``ref`` is the state space the result must agree with on the dense grid (default
+    ``(A, B, C, D)`` itself; ``pts, h, s`` are its values at the check points).
+    """
+    from ._modal import deflate_zero_part, zero_cluster_radii
+
+    ref = (A, B, C, D) if ref is None else ref
+    for r0 in zero_cluster_radii(A):
+        red = deflate_zero_part(A, B, C, D, r0)
+        if red is None:
+            continue
+        p = np.linalg.eigvals(red[0]) if red[0].shape[0] else np.zeros(0, complex)
+        p = _pair(p)
+        if p is None:
+            continue
+        found = staircase_zpk(*red, p, pts, h, s, weight, "z")
+        if found is None or not found[2].reliable:
+            continue
+        zj, k, chk = found
+        ok, _ = dense_agrees(*ref, zj, p, k)
+        if ok:
+            return zj, p, k, DerivedCheck(chk.error, chk.tolerance, True, "deflated z = 0 part, " + chk.route,
+                                          chk.points, chk.deflated)
+    return None
+
+
+def zpk_from_equivalent(A, B, C, D, probe, others, label: str):
+    """Zeros, poles and gain of ``(A, B, C, D)`` taken from equivalent state spaces.
+
+    ``others`` are ``(A2, B2, C2, D2, zpk2)`` with the same transfer function from a
+    different realization (e.g. :func:`sdpkit._modal.modal_system` discretized by the
+    same method), ``zpk2`` that model's own checked zpk or None. A candidate (that zpk,
+    or the deflated staircase of ``A2``) is accepted only if it agrees with ``(A, B, C, D)``
+    at the check points ``probe = (pts, h, s)`` and on the dense grid. Returns
+    ``(zeros, poles, gain, DerivedCheck)`` or None.
+    """
+    pts, h, s = probe
+    for A2, B2, C2, D2, zpk2 in others:
+        tries = []
+        if zpk2 is not None:
+            tries.append((*zpk2, label))
+        got = _deflated(A2, B2, C2, D2, pts, h, s, _weight(h, s), ref=(A, B, C, D))
+        if got is not None:
+            tries.append((got[0], got[1], got[2], label + ", " + got[3].route))
+        for z, p, k, route in tries:
+            e, tol = response_error(zpk_eval(z, p, k, pts), h, s)
+            if e <= tol and dense_agrees(A, B, C, D, z, p, k)[0]:
+                return z, p, k, DerivedCheck(e, tol, True, route, len(pts))
+    return None
+
+
+def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z"):
+    """The best staircase candidate: ``(zeros, gain, DerivedCheck)`` or None.
+
+    Candidates: after ``j`` deflations (the first guess is the first non-negligible
+    ``d_j``, then its neighbours, then, for ``n <= 24``, every other ``j`` including 0),
+    the ``n - j`` zeros by the reduced pencil and by the output-zeroing closed loop,
+    Newton-refined on the state space where that helps; for a discrete model whose poles
+    cluster near ``z = 1`` the same again on ``A - I`` (zeros shifted back by 1: the
+    eigensolver's error is then relative to ``|A - I|``, not to ``|A| ~ 1``). Each gets
+    its gain fitted at the check points; the most deflated candidate that agrees wins.
+    """
+    n = A.shape[0]
+    variants = [(np.asarray(A, float), 0.0)]
+    if domain == "z" and n:
+        variants.append((np.asarray(A, float) - np.eye(n), 1.0))
     cands = []
 
-    def score(j, zj):
-        if zj is None or (zj := _pair(zj)) is None:
+    def score(j, zj, label):
+        if zj is None or not np.all(np.isfinite(zj)) or (zj := _pair(zj)) is None:
             return None
         k = fit_gain(zj, poles, h, pts, weight)
         if not np.isfinite(k) or k == 0.0:
             return None
         e, tol = response_error(zpk_eval(zj, poles, k, pts), h, s)
-        return (j, zj, k, e, tol)
+        return (j, zj, k, e, tol, label)
 
-    def trial(j, refine):
-        Aj, bj, cj, dj = stair[j]
-        got = [c for c in (score(j, pencil_zeros(Aj, bj, cj, dj, n - j)), score(j, markov_zeros(A, B, C, D, j)))
-               if c is not None]
-        if not got:
-            return None
-        c = min(got, key=lambda c: c[3] / c[4])
-        if refine and c[3] > c[4] and n <= 40:
-            r = score(j, refine_zeros(A, B, C, D, c[1]))
-            if r is not None and r[3] / r[4] < c[3] / c[4]:
-                c = r
-        return c
+    for Av, shift in variants:
+        stair = staircase(Av, B, C, D)
+        # first guess: deflate while d_j is rounding-level next to |b_j| |c_j| (balanced)
+        j0 = len(stair) - 1
+        for j, (Aj, bj, cj, dj) in enumerate(stair):
+            if abs(dj) > 1e-10 * max(float(np.linalg.norm(bj) * np.linalg.norm(cj)), 1e-300) or Aj.shape[0] == 0:
+                j0 = j
+                break
+        order = [j0]
+        for dj in range(1, 3 if n > 24 else 5):
+            order += [j0 + dj, j0 - dj]
+        if n <= 24:
+            order += list(range(len(stair)))
+        order = list(dict.fromkeys(j for j in order if 0 <= j < len(stair)))
+        label = "staircase" if not shift else "staircase (A - I)"
 
-    for j in order:
-        c = trial(j, True)
-        if c is None:
-            continue
-        cands.append(c)
-        if c[3] <= c[4]:
-            # one more deflation may still agree (a near-infinite zero): prefer it if so
-            if j + 1 < len(stair) and j + 1 not in [x[0] for x in cands]:
-                c2 = trial(j + 1, True)
-                if c2 is not None:
-                    cands.append(c2)
+        def trial(j, refine, Av=Av, shift=shift, stair=stair, label=label):
+            Aj, bj, cj, dj = stair[j]
+            raw = [pencil_zeros(Aj, bj, cj, dj, n - j), markov_zeros(Av, B, C, D, j)]
+            got = [c for c in (score(j, None if r is None else r + shift, label) for r in raw) if c is not None]
+            if not got:
+                return None
+            c = min(got, key=lambda c: c[3] / c[4])
+            if refine and c[3] > c[4] and n <= 40:
+                r = score(j, refine_zeros(A, B, C, D, c[1]), label)
+                if r is not None and r[3] / r[4] < c[3] / c[4]:
+                    c = r
+            return c
+
+        mine = []
+        for j in order:
+            c = trial(j, True)
+            if c is None:
+                continue
+            mine.append(c)
+            if c[3] <= c[4]:
+                # one more deflation may still agree (a near-infinite zero): prefer it if so
+                if j + 1 < len(stair) and j + 1 not in [x[0] for x in mine]:
+                    c2 = trial(j + 1, True)
+                    if c2 is not None:
+                        mine.append(c2)
+                break
+        cands += mine
+        if any(c[3] <= c[4] for c in mine):
             break
-    cands.sort(key=lambda c: c[0])
-    if cands:
-        emin = min(c[3] for c in cands)
-        good = [c for c in cands if c[3] <= c[4] and c[3] <= max(10.0 * emin, 1e-3 * c[4])]
-        if good:
-            j, zj, k, e, tol = good[-1]
-            route = "staircase" if best is None else "staircase (the method's zpk disagreed)"
-            return zj, poles, k, DerivedCheck(e, tol, True, route, len(pts), j), (pts, h, s)
-        j, zj, k, e, tol = min(cands, key=lambda c: c[3] / c[4])
-        if best is None or e / tol < best[3].error / best[3].tolerance:
-            best = (zj, poles, k, DerivedCheck(e, tol, False, "staircase", len(pts), j))
-    if best is None:
-        return None, poles, None, DerivedCheck(float("inf"), TOL, False, "none", len(pts)), (pts, h, s)
-    return (*best, (pts, h, s))
+    if not cands:
+        return None
+    emin = min(c[3] for c in cands)
+    good = [c for c in cands if c[3] <= c[4] and c[3] <= max(10.0 * emin, 1e-3 * c[4])]
+    if good:
+        j, zj, k, e, tol, label = max(good, key=lambda c: c[0])
+        return zj, k, DerivedCheck(e, tol, True, label, len(pts), j)
+    j, zj, k, e, tol, label = min(cands, key=lambda c: c[3] / c[4])
+    return zj, k, DerivedCheck(e, tol, False, label, len(pts), j)
 
 
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
@@ -352,7 +456,7 @@ def zpk_sections(zeros, poles, gain) -> np.ndarray:
     right-aligned, so the sections realize exactly ``H(z)`` (no time advance), and a
     section with one pole has denominator ``[1, -p, 0]``.
     """
-    from .systems import pair_conjugates
+    from ._realization import pair_conjugates
 
     z = list(pair_conjugates(np.asarray(zeros, complex), "zeros", tol=1e-7))
     p = pair_conjugates(np.asarray(poles, complex), "poles", tol=1e-7)

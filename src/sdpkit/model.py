@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -48,6 +49,10 @@ SOS_TOL = 1e-9
 
 #: a pole with |z| <= 1 + STABILITY_TOL counts as not exponentially unstable
 STABILITY_TOL = 1e-9
+
+#: while set (by the registry's retry of an unreliable form), the warning that a derived
+#: form disagrees is collected here instead of issued (the retry issues it if it fails too)
+DEFERRED_WARNINGS: ContextVar[list[str] | None] = ContextVar("sdpkit_deferred_derived_warnings", default=None)
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,13 +141,15 @@ class DiscreteModel:
                 given = (self.zeros, self.poles, self.gain)
             z, p, k, chk, probe = derive_siso_zpk(self.A, self.B, self.C, self.D, given=given)
             if not chk.reliable:
-                warnings.warn(f"{self.method or 'model'} at T = {self.T:g}: the zeros-poles-gain {chk.describe()}; "
-                              "DC gain, frequency response and simulation use the state space", UserWarning, stacklevel=3)
-            object.__setattr__(self, "zeros", z)
-            object.__setattr__(self, "poles", p)
-            object.__setattr__(self, "gain", k)
-            object.__setattr__(self, "_check", chk)
+                msg = (f"{self.method or 'model'} at T = {self.T:g}: the zeros-poles-gain {chk.describe()}; "
+                       "DC gain, frequency response and simulation use the state space")
+                deferred = DEFERRED_WARNINGS.get()
+                if deferred is None:
+                    warnings.warn(msg, UserWarning, stacklevel=3)
+                else:
+                    deferred.append(msg)
             object.__setattr__(self, "_probe", probe)
+            self._adopt(z, p, k, chk)
         elif self.poles is None:
             object.__setattr__(self, "poles", np.linalg.eigvals(self.A))
         for k in ("zeros", "poles"):
@@ -153,6 +160,21 @@ class DiscreteModel:
                 object.__setattr__(self, k, v)
         object.__setattr__(self, "options", dict(self.options))
         object.__setattr__(self, "info", dict(self.info))
+
+    def _adopt(self, zeros, poles, gain, check: DerivedCheck) -> None:
+        """Set the derived zpk (at construction, or by a retry before the model is handed out)."""
+        object.__setattr__(self, "zeros", zeros)
+        object.__setattr__(self, "poles", poles)
+        object.__setattr__(self, "gain", gain)
+        object.__setattr__(self, "_check", check)
+        self.__dict__.pop("sos", None)
+        self.__dict__.pop("sos_check", None)
+        for k in ("zeros", "poles"):
+            v = getattr(self, k)
+            if v is not None:
+                v = np.array(v, dtype=complex)
+                v.setflags(write=False)
+                object.__setattr__(self, k, v)
 
     # ---- shape and stability ------------------------------------------------------
     @property

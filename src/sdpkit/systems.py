@@ -20,12 +20,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
+from ._realization import pair_conjugates, zpk_to_ss
 from .diagnostics import StabilityWarning as _StabilityWarning
 
 __all__ = ["LTISystem", "as_system", "ss", "tf", "zpk"]
+_REEXPORTED = (pair_conjugates, zpk_to_ss)  # imported from here by methods and design
 
 
 def _as_vector(x: Any, what: str, dtype: type) -> np.ndarray:
@@ -73,146 +74,6 @@ def _as_matrix(x: Any, what: str, shape: tuple[int | None, int | None]) -> np.nd
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{what} contains non-finite values (inf or nan)")
     return a
-
-
-def pair_conjugates(r: np.ndarray, what: str = "roots", tol: float = 1e-8) -> np.ndarray:
-    """Return roots of a real polynomial with exact conjugate symmetry.
-
-    Real roots come first (sorted), then complex pairs as (a+jb, a-jb) with b > 0.
-    Raises ValueError if the roots do not come in conjugate pairs.
-    """
-    r = np.asarray(r, dtype=complex)
-    scale = np.maximum(1.0, np.abs(r))
-    is_real = np.abs(r.imag) <= tol * scale
-    reals = np.sort(r[is_real].real)
-    cplx = list(r[~is_real])
-    pos = sorted([c for c in cplx if c.imag > 0], key=lambda c: (c.real, c.imag))
-    neg = [c for c in cplx if c.imag < 0]
-    if len(pos) != len(neg):
-        raise ValueError(f"{what} must come in complex-conjugate pairs for a real system")
-    out = [complex(x) for x in reals]
-    for c in pos:
-        j = int(np.argmin([abs(c.conjugate() - d) for d in neg]))
-        d = neg.pop(j)
-        if abs(c.conjugate() - d) > 1e-6 * max(1.0, abs(c)):
-            raise ValueError(f"{what} must come in complex-conjugate pairs for a real system")
-        m = 0.5 * (c + d.conjugate())
-        out.extend([m, m.conjugate()])
-    return np.array(out, dtype=complex)
-
-
-def _factor_groups(r: np.ndarray) -> list[np.ndarray]:
-    """Real factors of degree <= 2 (descending, monic) of a conjugate-paired root set.
-
-    Complex pairs give quadratics; real roots are paired two by two into quadratics,
-    a last odd real root gives a linear factor.
-    """
-    quad, lin = [], []
-    reals = [x.real for x in r if x.imag == 0]
-    for x in r:
-        if x.imag > 0:
-            quad.append(np.array([1.0, -2 * x.real, x.real**2 + x.imag**2]))
-    for i in range(0, len(reals) - 1, 2):
-        quad.append(np.array([1.0, -(reals[i] + reals[i + 1]), reals[i] * reals[i + 1]]))
-    if len(reals) % 2:
-        lin.append(np.array([1.0, -reals[-1]]))
-    return quad + lin
-
-
-def zpk_to_ss(zeros: np.ndarray, poles: np.ndarray, gain: float, *, distribute: bool = False):
-    """Real state-space realization of a proper SISO zpk, as a cascade of real sections.
-
-    Each section has at most two poles and two zeros, realized in observable canonical
-    form; sections are connected in series and the result is balanced. No polynomial of
-    degree above two is ever formed.
-
-    ``distribute=True`` (used by the exact references) also scales every section to unit
-    gain at its natural frequency, shares the rest of the gain evenly and balances the
-    whole system matrix ``[[A, B], [C, D]]``, not only A: without it a gain of 1e12
-    travels through D into the later sections' B (``|B| = 1e13`` next to ``C = 1``), which
-    costs the matrix exponential digits on stiff, lightly damped systems.
-    """
-    zeros = pair_conjugates(zeros, "zeros")
-    poles = pair_conjugates(poles, "poles")
-    n = len(poles)
-    if len(zeros) > n:
-        raise ValueError("improper system: more zeros than poles")
-    pg = _factor_groups(poles)
-    zg = _factor_groups(zeros)
-    zq = [g for g in zg if len(g) == 3]
-    zl = [g for g in zg if len(g) == 2]
-    secs = []
-    for p in pg:
-        if len(p) == 3 and zq:
-            secs.append([zq.pop(), p])
-        else:
-            secs.append([np.array([1.0]), p])
-    for zf in zl:  # at most one linear zero factor; put it where the degree allows
-        for sec in secs:
-            if len(sec[0]) - 1 + 1 <= len(sec[1]) - 1:
-                sec[0] = np.convolve(sec[0], zf)
-                break
-        else:  # pragma: no cover - impossible for a proper system
-            raise ValueError("improper system: more zeros than poles")
-
-    # distribute the gain: each section scaled to unit gain at its natural frequency and
-    # the rest shared evenly (a cascade that carries a gain of 1e12 through D into the
-    # later sections' B costs digits in everything computed from the realization)
-    scales = [_section_scale(num, den) if distribute else 1.0 for num, den in secs]
-    rest = float(gain) / float(np.prod(scales)) if secs else float(gain)
-    if distribute and secs:
-        share = abs(rest) ** (1.0 / len(secs))
-        secs = [[num * (g * share), den] for (num, den), g in zip(secs, scales)]
-        d0 = float(np.sign(rest))
-    else:
-        d0 = float(gain)
-    A = np.zeros((0, 0))
-    B = np.zeros((0, 1))
-    C = np.zeros((1, 0))
-    D = np.array([[d0]])
-    for num, den in secs:
-        a, b, c, d = _tf2ss_small(num, den)
-        # series: previous system output feeds this section
-        na = A.shape[0]
-        A = np.block([[A, np.zeros((na, a.shape[0]))], [b @ C, a]])
-        B = np.vstack([B, b @ D])
-        C = np.hstack([d @ C, c])
-        D = d @ D
-    if n:
-        # balance for conditioning (diagonal similarity, exact in floating point)
-        if distribute:
-            _, (sca, _) = sla.matrix_balance(np.block([[A, B], [C, D]]), permute=False, separate=True)
-            sca = sca[:n] / sca[n]
-        else:
-            _, (sca, _) = sla.matrix_balance(A, permute=False, separate=True)
-        A = A * sca[None, :] / sca[:, None]
-        B = B / sca[:, None]
-        C = C * sca[None, :]
-    return A, B, C, D
-
-
-def _section_scale(num: np.ndarray, den: np.ndarray) -> float:
-    """1 / |num(j w) / den(j w)| at the section's natural frequency w (1 if degenerate)."""
-    w = float(np.sqrt(abs(den[-1]))) if len(den) == 3 else abs(float(den[-1]))
-    w = w if w > 0 else 1.0
-    h = float(abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)))
-    return 1.0 / h if np.isfinite(h) and h > 0 else 1.0
-
-
-def _tf2ss_small(num: np.ndarray, den: np.ndarray):
-    """Observable canonical form of a monic real section of degree <= 2."""
-    n = len(den) - 1
-    num = np.concatenate([np.zeros(n + 1 - len(num)), num])
-    d = num[0]
-    r = num[1:] - d * den[1:]
-    A = np.zeros((n, n))
-    A[:, 0] = -den[1:]
-    if n > 1:
-        A[: n - 1, 1:] = np.eye(n - 1)
-    B = r.reshape(n, 1)
-    C = np.zeros((1, n))
-    C[0, 0] = 1.0
-    return A, B, C, np.array([[d]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -480,29 +341,26 @@ def zpk(zeros: ArrayLike, poles: ArrayLike, gain: float, *, name: str | None = N
 
 
 def siso_zpk_from_ss(A, B, C, D):
-    """Zeros, poles and gain of a SISO state space, in whichever variable (s or z).
+    """Zeros, poles and gain of a continuous SISO state space, checked against it.
 
-    Poles are the eigenvalues of A; zeros the finite generalized eigenvalues of the
-    Rosenbrock pencil ``([[A, B], [C, D]], [[I, 0], [0, 0]])`` (no polynomials); the gain
-    compares the response with the zero-pole product at a point away from every root.
+    Poles are the eigenvalues of A; zeros come from the staircase deflation of infinite
+    zeros and the Rosenbrock pencil (:func:`sdpkit._derived.derive_siso_zpk`, no
+    polynomials), the candidate kept that reproduces ``C (sI - A)^-1 B + D`` on the
+    imaginary axis; the gain is fitted where the response is well conditioned. If no
+    candidate agrees, a warning says by how much (the state space stays the system).
     """
     n = A.shape[0]
     if n == 0:
         return np.zeros(0, complex), np.zeros(0, complex), float(D[0, 0])
-    poles = np.linalg.eigvals(A)
-    M = np.block([[A, B], [C, D]])
-    N = np.zeros_like(M)
-    N[:n, :n] = np.eye(n)
-    alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
-    scale = max(1.0, float(np.max(np.abs(M))))
-    finite = (np.abs(beta) > 1e-9 * np.abs(alpha) / scale) & (np.abs(beta) > 0)
-    zeros = alpha[finite] / beta[finite]
-    zeros = zeros[np.abs(zeros) < 1e8]
-    rmax = float(np.max(np.abs(np.concatenate([poles, zeros])), initial=1.0))
-    x0 = complex(1.7 * rmax + 0.9, 1.3 * rmax + 0.7)
-    h = (C @ np.linalg.solve(x0 * np.eye(n) - A, B) + D)[0, 0]
-    k = h / _zpk_eval(zeros, poles, 1.0, np.array([x0]))[0]
-    return zeros, poles, float(k.real)
+    from ._derived import derive_siso_zpk
+
+    z, p, k, chk, _ = derive_siso_zpk(np.asarray(A, float), np.asarray(B, float), np.asarray(C, float),
+                                      np.asarray(D, float), domain="s")
+    if z is None or k is None:
+        return np.zeros(0, complex), p, 0.0
+    if not chk.reliable:
+        warnings.warn(f"ss: the zeros-poles-gain {chk.describe()}", UserWarning, stacklevel=3)
+    return z, p, float(k)
 
 
 def ss(A: Any, B: Any, C: Any, D: Any = None, *, name: str | None = None, delay: Any = None,

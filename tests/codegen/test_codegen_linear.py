@@ -141,7 +141,7 @@ def test_fixed_bit_identical_with_saturation(form, build_dir):
     assert rel(emu.y[:, 0], ref) < 0.05  # 16 fraction bits: a few 1e-3 relative
     # a narrow word and a large input: saturation happens, and is counted the same
     fmt = Q(7, 8)
-    big = 40.0 * np.sin(np.arange(20_000) * 0.01)
+    big = 60.0 * np.sin(np.arange(20_000) * 0.01)  # the output reaches ~140, past Q7.8's 128
     counts, emu = _fixed_case(m, big, fmt, build_dir, f"qs{form}", form)
     assert counts["n_saturated"] > 0
     # wrap-around instead of saturation

@@ -190,7 +190,9 @@ def discretize(system: Any, T: float, method: str = "zoh", **options: Any) -> Di
         model = discretize_delayed(sys, T, m, options)
     else:
         opts = m.resolve_options(T, options)
-        model = m.build(sys, T, opts)
+        from ._retry import build_checked
+
+        model = build_checked(m, sys, T, opts)
         from .. import diagnostics as _dg
 
         _dg.emit(_dg.check_period_for(sys, T) + _dg.check_pole_mapping(sys, model), stacklevel=3)
