@@ -204,16 +204,19 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
         h, s = ss_eval(A, B, C, D, pts)
     weight = _weight(h, s)
     best = None
+    dense = _Dense(A, B, C, D, poles, domain)
     if given is not None:
         gz, gp, gk = (np.asarray(given[0], complex), np.asarray(given[1], complex), float(given[2]))
         e, tol = response_error(zpk_eval(gz, gp, gk, pts), h, s)
+        if e <= tol:
+            e, tol = max((e, tol), dense.error(gz, gp, gk), key=lambda et: et[0] / et[1])
         chk = DerivedCheck(e, tol, e <= tol, "method", len(pts))
         if chk.reliable:
             return gz, gp, gk, chk, (pts, h, s)
         best = (gz, gp, gk, chk)
     if np.all(h == 0):
         return np.zeros(0, complex), poles, 0.0, DerivedCheck(0.0, TOL, True, "zero system", len(pts)), (pts, h, s)
-    found = staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain)
+    found = staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain, dense)
     if found is not None:
         zj, k, chk = found
         if chk.reliable:
@@ -224,7 +227,7 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
         if best is None or chk.error / chk.tolerance < best[3].error / best[3].tolerance:
             best = (zj, poles, k, chk)
     if domain == "z":
-        got = _deflated(A, B, C, D, pts, h, s, weight)
+        got = _deflated(A, B, C, D, pts, h, s, weight, dense)
         if got is not None:
             return (*got, (pts, h, s))
     if best is None:
@@ -232,30 +235,19 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     return (*best, (pts, h, s))
 
 
-def dense_agrees(A, B, C, D, zeros, poles, gain, domain: str = "z") -> tuple[bool, float]:
-    """Whether a zpk agrees with the state space on the dense grid (held to TOL, not TOL / MARGIN)."""
-    from ._modal import dense_points
-
-    pts = dense_points(domain, poles)
-    h, s = ss_eval(A, B, C, D, pts)
-    e, tol = response_error(zpk_eval(zeros, poles, gain, pts), h, s)
-    return bool(e <= MARGIN * tol), e
-
-
 def _weight(h, s):
     w = 1.0 / np.maximum(1.0, s / np.maximum(np.abs(h), 1e-300))
     return w / np.max(w)
 
 
-def _deflated(A, B, C, D, pts, h, s, weight, ref=None):
+def _deflated(A, B, C, D, pts, h, s, weight, dense: _Dense):
     """The retry for a model with a spurious cluster of poles at z = 0 (see :mod:`sdpkit._modal`).
 
-    ``ref`` is the state space the result must agree with on the dense grid (default
-    ``(A, B, C, D)`` itself; ``pts, h, s`` are its values at the check points).
+    ``dense`` is the state space the result must agree with on the dense grid (``pts, h,
+    s`` are its values at the check points).
     """
     from ._modal import deflate_zero_part, zero_cluster_radii
 
-    ref = (A, B, C, D) if ref is None else ref
     for r0 in zero_cluster_radii(A):
         red = deflate_zero_part(A, B, C, D, r0)
         if red is None:
@@ -264,12 +256,9 @@ def _deflated(A, B, C, D, pts, h, s, weight, ref=None):
         p = _pair(p)
         if p is None:
             continue
-        found = staircase_zpk(*red, p, pts, h, s, weight, "z")
-        if found is None or not found[2].reliable:
-            continue
-        zj, k, chk = found
-        ok, _ = dense_agrees(*ref, zj, p, k)
-        if ok:
+        found = staircase_zpk(*red, p, pts, h, s, weight, "z", dense)
+        if found is not None and found[2].reliable:
+            zj, k, chk = found
             return zj, p, k, DerivedCheck(chk.error, chk.tolerance, True, "deflated z = 0 part, " + chk.route,
                                           chk.points, chk.deflated)
     return None
@@ -286,21 +275,26 @@ def zpk_from_equivalent(A, B, C, D, probe, others, label: str):
     ``(zeros, poles, gain, DerivedCheck)`` or None.
     """
     pts, h, s = probe
+    dense = _Dense(A, B, C, D, np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex), "z")
     for A2, B2, C2, D2, zpk2 in others:
-        tries = []
         if zpk2 is not None:
-            tries.append((*zpk2, label))
-        got = _deflated(A2, B2, C2, D2, pts, h, s, _weight(h, s), ref=(A, B, C, D))
+            e, tol = response_error(zpk_eval(*zpk2, pts), h, s)
+            if e <= tol and dense.agrees(*zpk2):
+                return (*zpk2, DerivedCheck(e, tol, True, label, len(pts)))
+        p2 = _pair(np.linalg.eigvals(A2)) if A2.shape[0] else np.zeros(0, complex)
+        found = None if p2 is None else staircase_zpk(A2, B2, C2, D2, p2, pts, h, s, _weight(h, s), "z", dense)
+        if found is not None and found[2].reliable:
+            c = found[2]
+            return found[0], p2, found[1], DerivedCheck(c.error, c.tolerance, True, label + ", " + c.route,
+                                                        len(pts), c.deflated)
+        got = _deflated(A2, B2, C2, D2, pts, h, s, _weight(h, s), dense)
         if got is not None:
-            tries.append((got[0], got[1], got[2], label + ", " + got[3].route))
-        for z, p, k, route in tries:
-            e, tol = response_error(zpk_eval(z, p, k, pts), h, s)
-            if e <= tol and dense_agrees(A, B, C, D, z, p, k)[0]:
-                return z, p, k, DerivedCheck(e, tol, True, route, len(pts))
+            return got[0], got[1], got[2], DerivedCheck(got[3].error, got[3].tolerance, True,
+                                                        label + ", " + got[3].route, len(pts), got[3].deflated)
     return None
 
 
-def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z"):
+def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense: _Dense | None = None):
     """The best staircase candidate: ``(zeros, gain, DerivedCheck)`` or None.
 
     Candidates: after ``j`` deflations (the first guess is the first non-negligible
@@ -375,11 +369,50 @@ def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z"):
         return None
     emin = min(c[3] for c in cands)
     good = [c for c in cands if c[3] <= c[4] and c[3] <= max(10.0 * emin, 1e-3 * c[4])]
+    # between the check points too: a dense grid (a form can agree at the check points
+    # and still be off between them)
+    if dense is not None:
+        for c in sorted(good, key=lambda c: -c[0]):
+            de, dtol = dense.error(c[1], poles, c[2])
+            if de <= dtol:
+                return c[1], c[2], DerivedCheck(c[3], c[4], True, c[5], len(pts), c[0])
+            cands[cands.index(c)] = (*c[:3], de, dtol, c[5])
+        good = []
     if good:
         j, zj, k, e, tol, label = max(good, key=lambda c: c[0])
         return zj, k, DerivedCheck(e, tol, True, label, len(pts), j)
     j, zj, k, e, tol, label = min(cands, key=lambda c: c[3] / c[4])
     return zj, k, DerivedCheck(e, tol, False, label, len(pts), j)
+
+
+class _Dense:
+    """The state space on a dense grid (400 angles up to 0.999 pi, or 400 frequencies for a
+    continuous system), evaluated once and only when a form is about to be accepted."""
+
+    def __init__(self, A, B, C, D, poles, domain: str):
+        self._args = (A, B, C, D, np.asarray(poles, complex), domain)
+        self._val: tuple | None = None
+
+    def _grid(self):
+        if self._val is None:
+            from ._modal import dense_points
+
+            A, B, C, D, poles, domain = self._args
+            pts = _away_from_poles(dense_points(domain, poles), poles)
+            h, s = ss_eval(A, B, C, D, pts)
+            fin = np.isfinite(h)
+            self._val = (pts[fin], h[fin], s[fin])
+        return self._val
+
+    def error(self, zeros, poles, gain) -> tuple[float, float]:
+        pts, h, s = self._grid()
+        if not len(pts):
+            return 0.0, TOL
+        return response_error(zpk_eval(zeros, poles, gain, pts), h, s)
+
+    def agrees(self, zeros, poles, gain) -> bool:
+        e, tol = self.error(zeros, poles, gain)
+        return bool(e <= tol)
 
 
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
