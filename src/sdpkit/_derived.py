@@ -252,11 +252,11 @@ def _deflated(A, B, C, D, pts, h, s, weight, dense: _Dense):
         red = deflate_zero_part(A, B, C, D, r0)
         if red is None:
             continue
-        p = np.linalg.eigvals(red[0]) if red[0].shape[0] else np.zeros(0, complex)
-        p = _pair(p)
+        Ar, Br, Cr, Dr = red
+        p = _pair(np.linalg.eigvals(Ar) if Ar.shape[0] else np.zeros(0, complex))
         if p is None:
             continue
-        found = staircase_zpk(*red, p, pts, h, s, weight, "z", dense)
+        found = staircase_zpk(Ar, Br, Cr, Dr, p, pts, h, s, weight, "z", dense)
         if found is not None and found[2].reliable:
             zj, k, chk = found
             return zj, p, k, DerivedCheck(chk.error, chk.tolerance, True, "deflated z = 0 part, " + chk.route,
@@ -278,9 +278,10 @@ def zpk_from_equivalent(A, B, C, D, probe, others, label: str):
     dense = _Dense(A, B, C, D, np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex), "z")
     for A2, B2, C2, D2, zpk2 in others:
         if zpk2 is not None:
-            e, tol = response_error(zpk_eval(*zpk2, pts), h, s)
-            if e <= tol and dense.agrees(*zpk2):
-                return (*zpk2, DerivedCheck(e, tol, True, label, len(pts)))
+            z2, q2, k2 = zpk2
+            e, tol = response_error(zpk_eval(z2, q2, k2, pts), h, s)
+            if e <= tol and dense.agrees(z2, q2, k2):
+                return z2, q2, k2, DerivedCheck(e, tol, True, label, len(pts))
         p2 = _pair(np.linalg.eigvals(A2)) if A2.shape[0] else np.zeros(0, complex)
         found = None if p2 is None else staircase_zpk(A2, B2, C2, D2, p2, pts, h, s, _weight(h, s), "z", dense)
         if found is not None and found[2].reliable:

@@ -7,7 +7,7 @@ Two choices decide how well the realization keeps the transfer function in float
 point (and so everything computed from it: discrete models, exact references, zeros):
 
 - **pairing**: every pole group (a complex pair, or two real poles) takes the zeros
-  *nearest* to it (distance relative to the pole's modulus), so a section's zeros and
+  *nearest* to it (in frequency: the log of the moduli), so a section's zeros and
   poles partly cancel instead of producing large intermediate gains;
 - **gain distribution** (default): each section is scaled to unit gain at its natural
   frequency and what is left of the gain is shared evenly among the sections; the whole
@@ -61,7 +61,11 @@ def _pole_groups(p: np.ndarray) -> list[list[complex]]:
 
 
 def _rel(a: complex, g: list[complex]) -> float:
-    return min(abs(a - x) for x in g) / max(abs(g[0]), 1e-300)
+    """How far a zero is from a pole group in frequency: ``|log(|a| / |p|)|`` (a zero at
+    2 is nearer a pole pair at 2.2j than one at 160j), the plain distance as tie-break."""
+    x = g[0]
+    la, lx = np.log(max(abs(a), 1e-300)), np.log(max(abs(x), 1e-300))
+    return float(abs(la - lx)) + 1e-3 * min(abs(a - y) for y in g) / max(abs(a), abs(x), 1e-300)
 
 
 def pair_sections(zeros: np.ndarray, poles: np.ndarray) -> list[tuple[list[complex], list[complex]]]:

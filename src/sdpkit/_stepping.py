@@ -317,7 +317,7 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
             st = SimState("state", xout, st.k + rest.shape[0], model.T, model.method, st.startup, diverged=b >= 0)
             if b >= 0:
                 bad = done + int(b)
-    Y = np.concatenate(Ys) if Ys else np.empty((0, p))
+    Y = (Ys[0] if len(Ys) == 1 else np.concatenate(Ys)) if Ys else np.empty((0, p))  # one piece: no copy
     if Y.shape[0] < N:  # diverged during the start-up
         Y = np.vstack([Y, np.full((N - Y.shape[0], p), np.nan)])
     X = None

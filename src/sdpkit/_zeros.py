@@ -283,3 +283,4 @@ def markov_zeros(A, B, C, D, r: int) -> np.ndarray | None:
     ev = np.linalg.eigvals(M)
     keep = np.argsort(np.abs(ev), kind="stable")[r:]
     return ev[keep]
+

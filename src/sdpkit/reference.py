@@ -12,6 +12,10 @@ so ``y(t)`` is one matrix exponential away. On a uniform grid the transition mat
 however long the horizon. A sampled input is treated as exactly its piecewise-linear
 interpolation and propagated interval by interval with the same augmented exponential.
 
+A SISO system given by its zeros and poles (zpk or tf) with distinct poles takes the
+closed form of :mod:`sdpkit._closed_form` (partial fractions, every sample on its own)
+for step, ramp, sine and polynomial inputs, where that is well conditioned.
+
 The report's "ideal" response, classical RK4 at a finer step, is available as
 ``method="rk4"`` (``substeps`` RK4 steps per sampling period).
 """
@@ -110,6 +114,19 @@ def _from_zpk(system: LTISystem) -> bool:
     except ValueError:
         return False
     return A.shape == system.A.shape and np.array_equal(A, system.A) and np.array_equal(B, system.B)
+
+
+def _closed_form(system: LTISystem, sigs: list[Signal], t: np.ndarray) -> np.ndarray | None:
+    """Partial fractions (:mod:`sdpkit._closed_form`): from the zeros and poles for a SISO system
+    given by them (zpk or tf), else through the eigenvectors of A (a user's ss, MIMO), where
+    the poles are distinct and the route is well conditioned; else None."""
+    from ._closed_form import closed_form_response, modal_response
+
+    if system.is_siso and system.zeros is not None and (system.source_tf is not None or _from_zpk(system)):
+        y = closed_form_response(*system._zpk("reference"), sigs[0], t)
+        if y is not None:
+            return y.reshape(-1, 1)
+    return modal_response(system.A, system.B, system.C, system.D, sigs, t)
 
 
 def _augmented(system: LTISystem, sigs: list[Signal]):
@@ -246,6 +263,8 @@ def reference(
         y = reference_delayed(sys, sigs, t, method, int(substeps))
     elif method == "rk4":
         y = _rk4_ideal(sys, sigs, t, int(substeps))
+    elif (yc := _closed_form(sys, sigs, t)) is not None:
+        y = yc
     else:
         aug = _augmented(sys, sigs)
         if aug is None:

@@ -10,6 +10,7 @@ simulating an analytic signal evaluates it at the stages.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Mapping
 
 import numpy as np
@@ -29,7 +30,7 @@ def _rk_builder(key: str):
 
     def build(sys: LTISystem, T: float, o: Mapping[str, Any]) -> DiscreteModel:
         Phi, gammas = rk_linear_maps(sys.A, sys.B, T, tab)
-        Bheld = sum(G for _, G in gammas)
+        Bheld = functools.reduce(np.add, [G for _, G in gammas])  # G1 + G2 + ... in order
         stages = tuple((c, G) for c, G in gammas if np.any(G))
         return DiscreteModel(Phi, Bheld, sys.C, sys.D, T, key, o, stages=stages, system=sys)
 
