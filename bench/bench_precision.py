@@ -13,8 +13,13 @@
 
 Run: python bench/bench_precision.py [--n 10000000] [--steps 1000000] [--skip-slow]
 """
+# run_all: quick --n 1000000 --steps 200000 --skip-slow
+# run_all: full
+
 
 from __future__ import annotations
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import argparse
 import os
@@ -104,9 +109,11 @@ def rounding_bench(n, skip_slow):
                 paths.append((name, tt, mismatches(y, ref), y))
         # re-check a sample of disagreements with MPFR: who is right?
         verdict = {}
-        if t != 11:
+        try:
             import gmpy2
-
+        except ImportError:  # the MPFR re-check is optional
+            gmpy2 = None
+        if t != 11 and gmpy2 is not None:
             ctx = gmpy2.context(precision=t, emax=emax + 1, emin=emin - t + 2, subnormalize=True,
                                 round=gmpy2.RoundToNearest)
             for name, tt, bad, y in paths:
@@ -141,7 +148,15 @@ def main():
     ap.add_argument("--n", type=int, default=10_000_000, help="values to round")
     ap.add_argument("--steps", type=int, default=1_000_000, help="AB-2 steps")
     ap.add_argument("--skip-slow", action="store_true", help="skip pychop's default (dask) front end")
+    ap.add_argument("--only", choices=("round", "sim"), help="run only the rounding or only the simulation part")
     a = ap.parse_args()
+    if a.only != "sim":
+        rounding_part(a)
+    if a.only != "round":
+        simulation_part(a)
+
+
+def rounding_part(a):
     import pychop
 
     print(f"pychop {pychop.__version__}, numpy {np.__version__}, cores {os.cpu_count()}")
@@ -161,10 +176,15 @@ def main():
         if correct:
             tt, name = min(correct)
             print(f"  => sdpkit is {tt / t_sdp:.1f}x faster than pychop's fastest correct path ({name})")
+            result(f"precision.round_{label.split()[0].lower()}", tt / t_sdp, peer=f"pychop, fastest correct path ({name})",
+                   target=">= 1", unit="speed-up", n=n)
         else:
             tt, name = min((tt, name) for name, tt, bad, _ in paths)
             print(f"  => no pychop path was correct on these values; sdpkit is {tt / t_sdp:.1f}x faster "
                   f"than its fastest ({name})")
+
+
+def simulation_part(a):
     print(f"\n2. AB-2, 3 states (eq. 2-14), {a.steps:,} steps")
     rows = simulation_bench(a.steps)
     t_nat = rows[0][1]
@@ -172,6 +192,9 @@ def main():
     for name, tt, same in rows:
         extra = "" if same is None else ("  (bit-identical to native float32)" if same else "  (DIFFERS from native)")
         print(f"  {name:36s} {tt:9.3f} {tt / a.steps * 1e9:9.1f} {tt / t_nat:8.1f}x{extra}")
+        if name == "emulated binary32 / nearest":
+            result("precision.emulated_ab2_slowdown", tt / t_nat, peer="native float32 AB-2 loop", target="<= 10",
+                   unit="time ratio emulated/native", ns_per_step=tt / a.steps * 1e9, steps=a.steps)
 
 
 if __name__ == "__main__":

@@ -28,10 +28,12 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..reference import uniform_states as step_states
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
-from ._reference import step_states
-from ._simulate import _matrix, get_integrator, simulate_linear
+from ._program import get_integrator
+from ._program import matrix as _matrix
+from ._simulate import simulate_linear
 
 __all__ = [
     "error_measure",
@@ -254,6 +256,31 @@ def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) ->
     return arr
 
 
+def _run_all(configs, hs, run, advance, workers) -> dict:
+    """Every (configuration, step) simulation, by index: in ``workers`` threads (the
+    compiled loop releases the GIL), longest runs first."""
+    import os
+
+    tasks = [(ci, j) for j in range(hs.size) for ci in range(len(configs))]
+    nw = min(2, os.cpu_count() or 1) if workers is None else int(workers)
+    if nw < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    out: dict = {}
+    if nw == 1:
+        for ci, j in tasks:
+            out[(ci, j)] = run(*configs[ci], float(hs[j]), (ci, j))
+            advance()
+        return out
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    with ThreadPoolExecutor(max_workers=nw) as ex:
+        futs = {ex.submit(run, *configs[ci], float(hs[j]), (ci, j)): (ci, j) for ci, j in tasks}
+        for fu in as_completed(futs):
+            out[futs[fu]] = fu.result()
+            advance()
+    return out
+
+
 def wordlength_study(
     A: Any,
     B: Any,
@@ -268,18 +295,23 @@ def wordlength_study(
     roundings: Sequence[str] = ("nearest", "zero"),
     methods: Sequence[Any] = ("euler", "ab2"),
     claim: Mapping[str, Any] | None | bool = True,
-    seed: int = 0,
+    rng: Any = 0,
     state_names: Sequence[str] | None = None,
     startup: str = "rk4",
     progress: Callable[[str, int], Callable[[], None]] | None = None,
+    seed: Any = None,
+    workers: int | None = None,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
     ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced). Every
     combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
-    or None/False. ``seed`` drives stochastic rounding (each configuration and step gets
-    its own stream). ``progress(description, total)`` returns a callable run once per
+    or None/False. ``rng`` (an integer seed or a Generator) drives stochastic rounding
+    (each configuration and step gets its own stream, from the seed and its indices);
+    ``seed=`` is its former name (deprecated). ``workers``: threads running the
+    compiled simulations side by side (default: up to 2, the CPU count; 1 runs them one
+    by one; the results do not depend on it). ``progress(description, total)`` returns a callable run once per
     simulation.
     """
     A = _matrix("A", A)
@@ -293,8 +325,18 @@ def wordlength_study(
     t_final = float(t_final)
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if seed is not None:
+        import warnings
+
+        warnings.warn("wordlength_study(seed=) is now rng= (a seed or a numpy Generator)", DeprecationWarning,
+                      stacklevel=2)
+        rng = seed
+    if isinstance(rng, np.random.Generator):
+        seed = int(rng.integers(0, 2**63))
+    elif isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
+        raise ValueError(f"rng must be a non-negative integer seed or a numpy Generator, got {rng!r}")
+    else:
+        seed = int(rng)
     hs = _steps_grid(T, T_min, T_max, n_T, t_final)
     fmts = [get_format(f) for f in formats]
     rnds = [canonical_rounding(r) for r in roundings]
@@ -334,18 +376,18 @@ def wordlength_study(
 
     def run(m, f, r, T: float, stream: Sequence[int]) -> np.ndarray:
         N = max(1, int(round(t_final / T)))
-        rng = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
-        sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=rng, startup=startup)
+        g = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
+        sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=g, startup=startup)
         return error_measure(sim.x, ref(T, N), ranges)
 
     curves: list[Curve] = []
     optima: list[Optimum] = []
     models: dict[tuple[str, str, str], ErrorModel] = {}
+    for T in hs:  # the references first (shared by the simulations)
+        ref(float(T), max(1, int(round(t_final / float(T)))))
+    errs = _run_all(configs, hs, run, advance, workers)
     for ci, (m, f, r) in enumerate(configs):
-        E = np.empty((hs.size, n))
-        for j, T in enumerate(hs):
-            E[j] = run(m, f, r, float(T), (ci, j))
-            advance()
+        E = np.array([errs[(ci, j)] for j in range(hs.size)])
         tot = E.mean(axis=1)
         curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
         model = error_model(m.order, w_c, u=f.unit_roundoff(r))
