@@ -24,8 +24,9 @@ _app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts name project tables, [system], [wordlength]: no markup
 )
-design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True)
+design_app = typer.Typer(help="Optimal discrete designs (FO, time-domain).", no_args_is_help=True, rich_markup_mode=None)
 _app.add_typer(design_app, name="design")
 
 #: modules with a ``register(app, design_app)`` function adding their commands.
@@ -37,6 +38,7 @@ _PLUGINS = (
     "sdpkit.codegen._cli",
     "sdpkit.realtime._cli",
     "sdpkit.parallel._cli",
+    "sdpkit.envelope._cli",
 )
 
 #: the top-level commands a plugin adds, where known: :func:`main` imports only the
@@ -49,6 +51,7 @@ _COMMANDS: dict[str, tuple[str, ...]] = {
     "sdpkit.codegen._cli": ("export",),
     "sdpkit.realtime._cli": ("realtime",),
     "sdpkit.parallel._cli": ("parallel",),
+    "sdpkit.envelope._cli": ("envelope",),
 }
 _REGISTERED: set[str] = set()
 
