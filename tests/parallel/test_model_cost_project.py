@@ -136,6 +136,7 @@ formats = ["binary32"]
 P = [1, 2, 9]
 schemes = ["synchronous", "pipelined"]
 T = [0.05, 0.025]
+baseline_T = 0.03125
 measure_threads = 2
 answer_P = [1, 2]
 error_budget = 1.0

@@ -29,7 +29,7 @@ def _rk_builder(key: str):
 
     def build(sys: LTISystem, T: float, o: Mapping[str, Any]) -> DiscreteModel:
         Phi, gammas = rk_linear_maps(sys.A, sys.B, T, tab)
-        Bheld = sum(G for _, G in gammas)
+        Bheld = np.asarray(sum(G for _, G in gammas))
         stages = tuple((c, G) for c, G in gammas if np.any(G))
         return DiscreteModel(Phi, Bheld, sys.C, sys.D, T, key, o, stages=stages, system=sys)
 

@@ -65,7 +65,9 @@ from ._reference import (
     reference_check,
     reference_solution,
 )
+from ._stepper import NonlinearState, NonlinearStepper
 from ._study import DEFAULT_ARSO_OPTIONS, ARSOLevel, ARSOStudy, StabilityRow, arso_study
+from ._tune import OperatorTuning, tune_operator, tuning_settings
 
 __all__ = [
     # models
@@ -90,6 +92,11 @@ __all__ = [
     "START_MODES",
     "Integrator",
     "Trajectory",
+    "NonlinearState",
+    "NonlinearStepper",
+    "OperatorTuning",
+    "tune_operator",
+    "tuning_settings",
     "integrator",
     "operator",
     "operator_order",

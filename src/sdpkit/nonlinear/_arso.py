@@ -52,6 +52,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._random import UNSET, take_rng
+
 __all__ = ["ARSO", "ARSOResult", "ARSOHistory", "MultiStartResult", "arso", "arso_multistart", "dominates"]
 
 _CRITERIA = ("vector", "scalar")
@@ -371,8 +373,9 @@ def arso(
     objective: Callable[[np.ndarray], Sequence[float]],
     x0: Sequence[float],
     *,
-    seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    rng: int | np.random.SeedSequence | np.random.Generator | None = None,
     callback: Callable[[ARSO], None] | None = None,
+    seed: Any = UNSET,
     **options: Any,
 ) -> ARSOResult:
     """Run ARSO on ``objective`` (a function of the parameter vector returning J) from ``x0``.
@@ -381,10 +384,10 @@ def arso(
     ``weights``, ``n_reset``, ``n_stop``, ``max_trials``, ``target``, ...). With the scalar
     criterion and no ``weights``, the objective's own ``weights`` attribute is used when
     it has one (an :class:`~sdpkit.nonlinear.OperatorObjective`: 1 / dynamic range).
-    ``callback(opt)`` is called after every evaluation.
+    ``callback(opt)`` is called after every evaluation. ``rng``: a seed, SeedSequence or
+    Generator (``seed=`` is its deprecated former name).
     """
-    if "rng" in options:
-        raise ValueError("pass the randomness as seed= (an int, SeedSequence or Generator)")
+    seed = take_rng(rng, seed, "arso")
     if options.get("criterion") == "scalar" and options.get("weights") is None and hasattr(objective, "weights"):
         options["weights"] = objective.weights
     opt = ARSO(x0, rng=_rng(seed), **options)
@@ -423,7 +426,7 @@ class MultiStartResult:
 
 
 def _run_one(objective, x0, seed_seq, options):
-    return arso(objective, x0, seed=np.random.default_rng(seed_seq), **options)
+    return arso(objective, x0, rng=np.random.default_rng(seed_seq), **options)
 
 
 def _pick_best(runs: Sequence[ARSOResult], weights) -> int:
@@ -439,16 +442,18 @@ def arso_multistart(
     objective: Callable[[np.ndarray], Sequence[float]],
     starts: Sequence[Sequence[float]],
     *,
-    seed: int | np.random.SeedSequence | None = None,
+    rng: int | np.random.SeedSequence | None = None,
     workers: int | None = None,
     mp_context: str = "spawn",
     progress: Callable[[], None] | None = None,
     executor: Any = None,
+    seed: Any = UNSET,
     **options: Any,
 ) -> MultiStartResult:
     """ARSO from each of ``starts``, in parallel worker processes.
 
-    Each run gets its own generator from ``numpy.random.SeedSequence(seed).spawn``, so
+    Each run gets its own generator from ``numpy.random.SeedSequence(rng).spawn`` (``rng``
+    a seed or SeedSequence; ``seed=`` is its deprecated former name), so
     the results do not depend on ``workers`` (1 runs everything in this process). The
     objective is pickled to the workers; an :class:`~sdpkit.nonlinear.OperatorObjective`
     re-creates its compiled model there (from numba's disk cache when available).
@@ -463,8 +468,9 @@ def arso_multistart(
     starts = [np.asarray(s, dtype=float).ravel() for s in starts]
     if not starts:
         raise ValueError("starts must hold at least one starting point")
+    seed = take_rng(rng, seed, "arso_multistart")
     if isinstance(seed, np.random.Generator):
-        raise ValueError("seed must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
+        raise ValueError("rng must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     children = ss.spawn(len(starts))
     if workers is None:

@@ -13,9 +13,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
+
+from .._random import UNSET, take_rng
 
 __all__ = ["CMAESResult", "cmaes", "evaluations_to_reach", "Comparison", "compare_with_arso"]
 
@@ -48,7 +50,8 @@ def cmaes(
     x0: Sequence[float],
     *,
     sigma0: float = 0.1,
-    seed: int = 0,
+    rng: Any = 0,
+    seed: Any = UNSET,
     weights: Sequence[float] | None = None,
     max_evals: int = 5000,
     target: float | None = None,
@@ -62,7 +65,8 @@ def cmaes(
     ``scalarization="sum"``: ``sum(weights * J)`` (the scalarized ARSO criterion);
     ``"max"``: ``max(weights * J)`` (with ``weights = 1 / J_target`` a value <= 1 means
     J_target is reached in every element, the vector criterion's sense of "as good").
-    ``seed`` is a non-negative int (cma's own seeding); ``target`` stops the run once
+    ``rng`` is a seed (a whole number >= 0, cma's own seeding) or a numpy Generator (one
+    seed is drawn from it); ``seed=`` is its deprecated former name. ``target`` stops the run once
     the best value is at or below it; ``bounds`` are the same for every coordinate.
     """
     if scalarization not in ("sum", "max"):
@@ -74,8 +78,11 @@ def cmaes(
         raise ValueError(f"x0 must be a non-empty vector of finite numbers, got {x0.tolist()}")
     if not (sigma0 > 0 and math.isfinite(sigma0)):
         raise ValueError(f"sigma0 must be > 0, got {sigma0!r}")
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    rng = take_rng(rng, seed, "cmaes")
+    if isinstance(rng, np.random.Generator):
+        rng = int(rng.integers(0, 2**31 - 2))
+    if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
+        raise ValueError(f"rng must be a whole number >= 0 or a numpy Generator, got {rng!r}")
     if not isinstance(max_evals, (int, np.integer)) or max_evals < 1:
         raise ValueError(f"max_evals must be a positive integer, got {max_evals!r}")
     if weights is None:
@@ -102,7 +109,7 @@ def cmaes(
         return val
 
     opts = {
-        "seed": int(seed) + 1,  # cma treats 0 as "random"
+        "seed": int(rng) + 1,  # cma treats 0 as "random"
         "verbose": -9,
         "verb_disp": 0,
         "verb_log": 0,
@@ -179,19 +186,24 @@ class Comparison:
         return None if not self.cma_dominate_evaluations else self.arso_evaluations / self.cma_dominate_evaluations
 
 
-def compare_with_arso(objective, arso_result, *, seed: int = 0, sigma0: float = 0.1, max_evals: int = 5000,
-                      weights: Sequence[float] | None = None) -> Comparison:
-    """Run CMA-ES from ARSO's starting point to ARSO's final J (see :class:`Comparison`)."""
+def compare_with_arso(objective, arso_result, *, rng: Any = 0, sigma0: float = 0.1, max_evals: int = 5000,
+                      weights: Sequence[float] | None = None, seed: Any = UNSET) -> Comparison:
+    """Run CMA-ES from ARSO's starting point to ARSO's final J (see :class:`Comparison`).
+
+    ``rng``: CMA-ES's seed (see :func:`cmaes`; ``seed=`` is its deprecated former name)."""
+    rng = take_rng(rng, seed, "compare_with_arso")
+    if isinstance(rng, np.random.Generator):
+        rng = int(rng.integers(0, 2**31 - 2))
     r = arso_result
     w = np.asarray(weights if weights is not None else getattr(objective, "weights", np.ones(r.J.size)), dtype=float)
     succ = np.nonzero(r.history.success)[0]
     last = int(succ[-1]) if succ.size else 0
     a_evals, a_secs = last + 1, float(r.history.seconds[last])
     target = float(np.sum(w * r.J))
-    c1 = cmaes(objective, r.x0, sigma0=sigma0, seed=seed, weights=w, max_evals=max_evals, scalarization="sum")
+    c1 = cmaes(objective, r.x0, sigma0=sigma0, rng=rng, weights=w, max_evals=max_evals, scalarization="sum")
     e1, s1 = evaluations_to_reach(c1.best_f, c1.seconds, target)
     Jt = np.where(r.J > 0, r.J, np.inf)
-    c2 = cmaes(objective, r.x0, sigma0=sigma0, seed=seed, weights=1.0 / Jt, max_evals=max_evals,
+    c2 = cmaes(objective, r.x0, sigma0=sigma0, rng=rng, weights=1.0 / Jt, max_evals=max_evals,
                scalarization="max", target=1.0)
     e2, s2 = evaluations_to_reach(c2.best_f, c2.seconds, 1.0)
     return Comparison(int(r.x.size), a_evals, a_secs, target, e1, s1, float(c1.f), tuple(c1.x.tolist()), e2, s2,

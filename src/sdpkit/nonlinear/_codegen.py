@@ -1,7 +1,7 @@
 """Compile a model's right-hand side together with the integration loops.
 
 A model's ``rhs(x, u, p, out)`` and the loop templates of
-:mod:`sdpkit.nonlinear._integrators` are compiled with numba as one unit, with the
+:mod:`sdpkit.nonlinear._loops` are compiled with numba as one unit, with the
 loops calling ``rhs`` as a global (numba can then inline it, and, unlike a function
 passed as an argument, the result can be cached on disk).
 
@@ -36,7 +36,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import _integrators
+from . import _loops
 
 __all__ = ["Kernels", "kernels_from_source", "kernels_from_function", "cache_dir"]
 
@@ -49,7 +49,7 @@ class Kernels:
     def __init__(self, namespace, jitted: bool, key: str):
         self.rhs = namespace["rhs"] if isinstance(namespace, dict) else namespace.rhs
         get = (lambda n: namespace[n]) if isinstance(namespace, dict) else (lambda n: getattr(namespace, n))
-        for t in _integrators.KERNEL_TEMPLATES:
+        for t in _loops.KERNEL_TEMPLATES:
             setattr(self, t.__name__[1:], get(t.__name__))  # _k_rk -> k_rk
         self.jitted = jitted
         self.key = key
@@ -68,7 +68,7 @@ def cache_dir() -> Path | None:
 
 def _template_source() -> str:
     parts = []
-    for t in _integrators.KERNEL_TEMPLATES:
+    for t in _loops.KERNEL_TEMPLATES:
         parts.append(textwrap.dedent(inspect.getsource(t)))
     return "\n\n".join(parts)
 
@@ -95,7 +95,7 @@ def _module_source(rhs_src: str, cache: bool) -> str:
         rhs_src.strip(),
         "",
     ]
-    for t in _integrators.KERNEL_TEMPLATES:
+    for t in _loops.KERNEL_TEMPLATES:
         lines += ["", deco, textwrap.dedent(inspect.getsource(t)).strip(), ""]
     return "\n".join(lines) + "\n"
 
@@ -156,7 +156,7 @@ def kernels_from_source(rhs_src: str, *, jit: bool = True, cache: bool = True) -
 
 def _python_kernels(rhs: Callable, key: str) -> Kernels:
     g: dict = {"np": np, "math": math, "rhs": rhs}
-    for t in _integrators.KERNEL_TEMPLATES:
+    for t in _loops.KERNEL_TEMPLATES:
         g[t.__name__] = types.FunctionType(t.__code__, g, t.__name__)
     return Kernels(g, False, key)
 
@@ -190,7 +190,7 @@ def kernels_from_function(func: Callable, *, returns: bool, jit: bool = True) ->
         from numba import njit
 
         g: dict = {"np": np, "math": math, "rhs": rhs}
-        for t in _integrators.KERNEL_TEMPLATES:
+        for t in _loops.KERNEL_TEMPLATES:
             g[t.__name__] = njit(error_model="numpy")(types.FunctionType(t.__code__, g, t.__name__))
         ker = Kernels(g, True, key)
     ker._func = func

@@ -281,6 +281,10 @@ class Maneuver:
     def sample(self, T: float, inputs: Sequence[str], nominal: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """``(t, U)``: frame instants and the input samples, ``U[k]`` held over frame k."""
         t = self.times(T)
+        return t, self.sample_at(t, T, inputs, nominal)
+
+    def sample_at(self, t: np.ndarray, T: float, inputs: Sequence[str], nominal: Sequence[float]) -> np.ndarray:
+        """The input samples at the frame instants ``t`` (``U[k]`` held over frame k)."""
         unknown = set(self.schedules) - set(inputs)
         if unknown:
             raise ValueError(f"maneuver {self.name!r} schedules unknown inputs {sorted(unknown)}; inputs: {list(inputs)}")
@@ -290,4 +294,4 @@ class Maneuver:
             base = 0.0 if name in self.absolute else float(nominal[j])
             s = self.schedules.get(name)
             U[:, j] = base if s is None else base + s(tq)
-        return t, U
+        return U

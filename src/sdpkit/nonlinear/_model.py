@@ -188,6 +188,20 @@ class NonlinearModel:
             return {s: X[:, i].copy() for i, s in enumerate(self.states)}
         return self._impl.outputs(X, np.asarray(U, dtype=float), self.parameter_vector)
 
+    def simulate(self, method: Any = "euler", T: float | None = None, maneuver: Any = None, **options: Any):
+        """:func:`sdpkit.nonlinear.simulate` of this model (``state=``, ``u=``, ``x0=``,
+        ``t_final=``, ``startup=`` as there)."""
+        from ._integrators import simulate
+
+        return simulate(self, method, T, maneuver, **options)
+
+    def stepper(self, method: Any, T: float, *, startup: Any = None, x0: Any = None):
+        """A frame-by-frame :class:`~sdpkit.nonlinear.NonlinearStepper` (``reset``, ``step``,
+        ``state``) running the same loop as :func:`~sdpkit.nonlinear.simulate`."""
+        from ._stepper import NonlinearStepper
+
+        return NonlinearStepper(self, method, T, startup=startup, x0=x0)
+
     def with_parameters(self, **values: float) -> "NonlinearModel":
         """A copy with some parameters changed (the trim, if any, is solved again)."""
         unknown = set(values) - set(self.parameters)

@@ -1,12 +1,12 @@
 """The ``[nonlinear]`` table of a project file: the ARSO study, as report sections.
 
-Keys (all optional except ``model``)::
+Keys (all optional except ``model`` and ``T``)::
 
     [nonlinear]
     model = "aircraft_model.toml"   # model file, relative to the project file
     maneuvers = ["one", "two"]      # default: the model's first two
-    T = 0.5                         # frame time of the search (s)
-    T_compare = 0.25                # frame time of the comparison methods
+    T = 0.5                         # frame time of the search (s), required
+    T_compare = 0.25                # frame time of the comparison methods (default T / 2)
     terms = [1, 2, 3]               # ARSO-k levels
     restarts = 2                    # runs per level (in parallel worker processes)
     workers = 2                     # default: min(restarts, CPU count)
@@ -118,6 +118,9 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
     if "model" not in table:
         raise ctx.error("nonlinear", "missing 'model' (the model file, relative to the project file)")
     settings = settings_from_table({k: v for k, v in table.items() if k != "model"}, ctx.error)
+    if "T" not in settings:
+        raise ctx.error("nonlinear.T", "missing: the frame time of the search in seconds (for example 0.5); "
+                        "there is no default")
     if not isinstance(table["model"], str):
         raise ctx.error("nonlinear.model", f"expected the name of a model file, got {table['model']!r}")
     try:
@@ -126,7 +129,9 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
         raise ctx.error("nonlinear.model", str(exc)) from None
 
     want_cma = settings.pop("cmaes", True)
-    study_kw = {k: settings[k] for k in ("maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed",
+    if "seed" in settings:
+        settings["rng"] = settings.pop("seed")
+    study_kw = {k: settings[k] for k in ("maneuvers", "T", "T_compare", "terms", "restarts", "workers", "rng",
                                           "start", "jitter", "compare", "check", "classical_starts",
                                           "convention")
                 if k in settings}
@@ -146,7 +151,7 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
         for k in study.terms:
             run0 = study.level(k).search.runs[0]  # the run from the nested start (the search from forward difference)
             if k >= 2 and run0.successes > 0:
-                comparisons.append(compare_with_arso(obj, run0, seed=int(study.settings["seed"])))
+                comparisons.append(compare_with_arso(obj, run0, rng=int(study.settings["seed"])))
 
     return sections_from_study(study, model, comparisons)
 

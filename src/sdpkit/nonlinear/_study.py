@@ -38,6 +38,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._random import UNSET, take_rng
 from ._arso import MultiStartResult, arso_multistart, dominates
 from ._integrators import Trajectory, integrator, simulate, spectral_radius
 from ._performance import OperatorObjective, Performance, performance
@@ -298,7 +299,7 @@ def _run_level(obj, start, start_label, prev_J, prev_label, terms, man, *, resta
     rng = np.random.default_rng(jitter_ss)
     starts, labels = _starts(start, start_label, terms, restarts, jitter, rng, options.get("bounds", (-np.inf, np.inf)),
                              classical)
-    search = arso_multistart(obj, starts, seed=run_ss, workers=workers, executor=executor,
+    search = arso_multistart(obj, starts, rng=run_ss, workers=workers, executor=executor,
                              progress=progress, **options)
     best = _choose(search.runs, prev_J, obj.weights)
     return ARSOLevel(terms, man, np.asarray(start, dtype=float), search, best, tuple(labels),
@@ -346,11 +347,11 @@ def arso_study(
     model,
     *,
     maneuvers: Sequence[str] | None = None,
-    T: float = 0.5,
-    T_compare: float = 0.25,
+    T: float,
+    T_compare: float | None = None,
     terms: Sequence[int] = (1, 2, 3),
     restarts: int = 2,
-    seed: int = 0,
+    rng: int | np.random.SeedSequence = 0,
     workers: int | None = None,
     start: str = "rk4",
     convention: str = "held",
@@ -370,8 +371,19 @@ def arso_study(
     (the schedule itself). ``arso_options`` override :data:`DEFAULT_ARSO_OPTIONS`
     (``sigma0``, ``n_reset``, ``n_stop``, ``max_trials``, ``bounds``, ``criterion``...).
     ``progress(description, total)`` returns a function called once per unit of work.
+    ``T`` (the search's frame time) has no default; ``T_compare`` (the comparison methods'
+    frame time) defaults to ``T / 2``, the report's choice (0.5 s and 0.25 s). ``rng``: the
+    seed or SeedSequence every run's generator is spawned from (``seed=`` is its
+    deprecated former name).
     """
     t0 = time.perf_counter()
+    seed = take_rng(rng, arso_options.pop("seed", UNSET), "arso_study")
+    if isinstance(seed, np.random.Generator):
+        raise ValueError("rng must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
+    if T is None:
+        raise ValueError("give the frame time T (seconds) of the search")
+    if T_compare is None:
+        T_compare = float(T) / 2
     names = list(model.maneuvers) if maneuvers is None else list(maneuvers)
     if maneuvers is None:
         names = names[:2]
@@ -407,7 +419,7 @@ def arso_study(
     objs = {man: OperatorObjective(model, man, T, start, refs[(man, float(T))]) for man in names}
     advance()
 
-    ss = np.random.SeedSequence(seed)
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     level_seeds = iter(ss.spawn(len(terms) + len(reopt)))
     levels: dict[tuple[str, int], ARSOLevel] = {}
 

@@ -6,13 +6,15 @@ Runge-Kutta tableau (``a``, nodes ``c`` and weights ``b``). The block loops of
 :mod:`sdpkit.parallel._engine` are written over these tables, so any table of the same
 shape runs partitioned.
 
-The multistep coefficients are read from the word-length simulator's registry
-(:func:`sdpkit.precision.get_integrator`), so a partitioned run with P = 1 is the same
-arithmetic as :func:`sdpkit.precision.simulate_linear` step for step. The two explicit
-Runge-Kutta tableaus (Heun's ``rk2``, classical ``rk4``) are written as exact fractions;
-the weights are stored as one common factor ``w`` times small integers ``beta`` so the
-final sum is formed exactly as the serial simulator forms it
-(``s = k1 + (k2 + k2); s = s + (k3 + k3); s = s + k4; x = x + (T/6) s``).
+The tables are read from the one registry of integration operators
+(:mod:`sdpkit.integration`): every explicit method of the Adams form
+``x(k+1) = x(k) + T sum_i lambda_i x'(k-i)`` (euler, ab2..ab5, delayed-tustin) and every
+explicit Runge-Kutta tableau (rk2, rk2-midpoint, rk3, rk4), by any accepted spelling.
+A Runge-Kutta method's weights are one common factor ``w`` times small integers
+``beta`` (the registry's ``weights``), so the final sum is formed exactly as the serial
+simulator forms it (``s = k1 + (k2 + k2); s = s + (k3 + k3); s = s + k4;
+x = x + (T/6) s`` for rk4). A partitioned run with P = 1 is the same arithmetic as
+:func:`sdpkit.precision.simulate_linear` step for step.
 """
 
 from __future__ import annotations
@@ -58,45 +60,45 @@ class Method:
         return self.stages
 
 
-_F = Fraction
-_RK: dict[str, Method] = {
-    "rk2": Method(
-        "rk2", "rk", 2, a=((), (_F(1),)), c=(_F(0), _F(1)), beta=(1, 1), w=_F(1, 2)
-    ),
-    "rk4": Method(
-        "rk4",
-        "rk",
-        4,
-        a=((), (_F(1, 2),), (_F(0), _F(1, 2)), (_F(0), _F(0), _F(1))),
-        c=(_F(0), _F(1, 2), _F(1, 2), _F(1)),
-        beta=(1, 2, 2, 1),
-        w=_F(1, 6),
-    ),
-}
-_ALIASES = {"rk-2": "rk2", "heun": "rk2", "rk-4": "rk4", "runge-kutta-4": "rk4"}
-_MULTISTEP = ("euler", "ab2", "ab3", "ab4", "delayed-tustin")
+def _from_record(rec: Any) -> Method | None:
+    """The :class:`Method` of a registry record, or None when the partitioned loops
+    cannot run it (implicit formulas, predictor-correctors, formulas in past states)."""
+    from ..integration import Multistep, RungeKutta
 
-#: names accepted by :func:`method` (aliases of the word-length registry also work)
-METHOD_NAMES: tuple[str, ...] = _MULTISTEP + tuple(_RK)
+    if isinstance(rec, RungeKutta):
+        w, beta = rec.weights
+        return Method(rec.name, "rk", rec.order, a=tuple(tuple(r) for r in rec.a), c=tuple(rec.c),
+                      beta=tuple(int(b) for b in beta), w=Fraction(w))
+    if isinstance(rec, Multistep) and not rec.implicit and tuple(rec.alpha) == (1,) and rec.beta[0] == 0:
+        return Method(rec.name, "multistep", rec.order, lambdas=tuple(float(b) for b in rec.beta[1:]))
+    return None
+
+
+def _names() -> tuple[str, ...]:
+    from ..integration import REGISTRY
+
+    return tuple(n for n, r in REGISTRY.items() if _from_record(r) is not None)
+
+
+#: names accepted by :func:`method` (every alias of these in the registry also works)
+METHOD_NAMES: tuple[str, ...] = _names()
 
 
 def method(spec: Any) -> Method:
-    """A :class:`Method` from itself or a name (``euler``, ``ab2``, ``ab3``, ``ab4``,
-    ``delayed-tustin``, ``rk2``, ``rk4`` and the registry's aliases)."""
+    """A :class:`Method` from itself or a name of the integration registry that the
+    partitioned loops run (:data:`METHOD_NAMES`, any accepted spelling)."""
     if isinstance(spec, Method):
         return spec
     if not isinstance(spec, str):
         raise ValueError(f"a method must be a name, one of {list(METHOD_NAMES)}; got {spec!r}")
-    key = spec.strip().lower().replace("_", "-")
-    key = _ALIASES.get(key, key)
-    if key in _RK:
-        return _RK[key]
-    from ..precision import get_integrator
+    from .. import integration as integ
 
     try:
-        integ = get_integrator(key)
+        rec = integ.get(spec)
     except ValueError:
         raise ValueError(f"unknown method {spec!r}; valid methods: {list(METHOD_NAMES)}") from None
-    if integ.kind == "rk4":
-        return _RK["rk4"]
-    return Method(integ.name, "multistep", integ.order, lambdas=tuple(integ.lambdas))
+    m = _from_record(rec)
+    if m is None:
+        raise ValueError(f"method {rec.name!r} is not an explicit Adams or Runge-Kutta formula the partitioned "
+                         f"loops run; valid methods: {list(METHOD_NAMES)}")
+    return m

@@ -28,7 +28,9 @@ def plot_answer(study: ParallelStudy, case: str) -> Figure:
             ax.loglog([1.0 / rs[0].baseline_T], [rs[0].baseline_error], "*", color=col, markersize=12)
     ax.set_xlabel(f"frame rate reached on {study.target} (Hz)")
     ax.set_ylabel("error (largest state, mean |x - x_ref| / range)")
-    ax.set_title(f"{case}: P processors at their frame rate; stars: one long-word processor at 1/32 s")
+    bT = next((a.baseline_T for a in study.answer if a.case == case), None)
+    at = f" at T = {bT:g} s" if bT else ""
+    ax.set_title(f"{case}: P processors at their frame rate; stars: one long-word processor{at}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()

@@ -13,6 +13,7 @@
     extrapolate = false              # pipelined: extrapolate stale values; multirate: interpolate
     slow_rate = 2                    # multirate: the slow blocks' step, in frames
     measure_threads = 2              # measure frame times on real threads for P up to this
+    baseline_T = 0.03125             # the long-word single processor's frame time (required)
     frame_budget = 0.03125           # best configuration: T at most this ...
     error_budget = 1e-3              # ... and error at most this
     answer_P = [1, 2, 3]             # P values of the answer table (default: P)
@@ -111,12 +112,15 @@ def study_from_table(table: Mapping[str, Any], ctx) -> ParallelStudy:
         "formats": [str(f) for f in _list(table, "formats", ["binary32"], ctx, "format names")],
         "P": _list(table, "P", [1, 2], ctx, "integers"),
         "schemes": [str(s) for s in _list(table, "schemes", ["synchronous", "pipelined", "multirate"], ctx, "schemes")],
-        "T": _list(table, "T", [0.01], ctx, "frame times in seconds"),
+        "T": _list(table, "T", None, ctx, "frame times in seconds"),
         "processors": [str(p) for p in _list(table, "processors", ["am9511-1977", "modern-core"], ctx, "processors")],
     }
     for key in ("target", "baseline_format"):
         if key in table:
             kw[key] = str(table[key])
+    if "baseline_T" not in table:
+        raise ctx.error("parallel.baseline_T", "missing: the long-word single processor's frame time in seconds "
+                        "(for example 0.03125); there is no default")
     for key in ("frame_budget", "error_budget", "baseline_T"):
         if key in table:
             v = table[key]
@@ -162,7 +166,7 @@ def study_sections(study: ParallelStudy) -> list[Section]:
                  "measured, this machine (s)", f"real time on {study.target}", "blocks", "rates"),
                 cfg_rows, "every configuration: error and frame times", export="parallel_configurations")
     ans = Table(("case", "method", "P", "T (s)", "rate (Hz)", "error synchronous", "error pipelined",
-                 "baseline error (1 processor, long word, T = 1/32 s)", "gain"),
+                 "baseline error (1 processor, long word, T = baseline_T)", "gain"),
                 tuple((a.case, a.method, a.P, a.T, a.rate_hz, a.error_synchronous, a.error_pipelined, a.baseline_error,
                        a.gain) for a in study.answer),
                 f"the answer: P processors of {study.target} at the shortest frame they reach", export="parallel_answer")

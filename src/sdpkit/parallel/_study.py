@@ -148,7 +148,7 @@ def parallel_study(
     formats: Sequence[str] = ("binary32",),
     P: Sequence[int] = (1, 2),
     schemes: Sequence[str] = ("synchronous", "pipelined", "multirate"),
-    T: Sequence[float] = (0.01,),
+    T: Sequence[float],
     processors: Sequence[str] = ("am9511-1977", "modern-core"),
     target: str = "am9511-1977",
     extrapolate: bool = False,
@@ -157,19 +157,27 @@ def parallel_study(
     frame_budget: float = 1 / 32,
     error_budget: float = 1e-3,
     baseline_format: str = "sdp47",
-    baseline_T: float = 1 / 32,
+    baseline_T: float,
     answer_P: Sequence[int] | None = None,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
 ) -> ParallelStudy:
-    """Run the study (see the module docs). P values above a case's state count are skipped."""
+    """Run the study (see the module docs). P values above a case's state count are skipped.
+
+    ``T`` (the frame times to try) and ``baseline_T`` (the long-word single processor's
+    frame time) have no default: the study answers a question about given rates.
+    """
     if not cases:
         raise ValueError("the study needs at least one case")
     for mname in methods:
         get_method(mname)
     procs = {p: get_processor(p) for p in dict.fromkeys([*processors, target])}
-    for t in T:
-        if not (float(t) > 0 and math.isfinite(float(t))):
-            raise ValueError(f"every T must be a positive number of seconds, got {t!r}")
+    if isinstance(T, (int, float)):
+        T = (T,)
+    if not T:
+        raise ValueError("give at least one frame time T (seconds)")
+    for t in (*T, baseline_T):
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not (float(t) > 0 and math.isfinite(float(t))):
+            raise ValueError(f"every T and baseline_T must be a positive number of seconds, got {t!r}")
     for p in P:
         if isinstance(p, bool) or int(p) != p or not 1 <= int(p) <= 64:
             raise ValueError(f"every P must be an integer from 1 to 64, got {p!r}")
