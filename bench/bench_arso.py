@@ -71,16 +71,16 @@ def main(argv=None) -> int:
         x0 = np.zeros(k)
         x0[0] = 1.0
         for seed in range(args.seeds):
-            a = arso(obj, x0, seed=seed, **opts)
+            a = arso(obj, x0, rng=seed, **opts)
             ae, at = _last_success(a)
             Jt = np.where(a.J > 0, a.J, np.inf)
-            cd = cmaes(obj, x0, sigma0=0.1, seed=seed, weights=1.0 / Jt, scalarization="max", target=1.0,
+            cd = cmaes(obj, x0, sigma0=0.1, rng=seed, weights=1.0 / Jt, scalarization="max", target=1.0,
                        max_evals=args.max_evals)
             de, dt = evaluations_to_reach(cd.best_f, cd.seconds, 1.0)
-            cs = cmaes(obj, x0, sigma0=0.1, seed=seed, weights=w, max_evals=args.max_evals)
+            cs = cmaes(obj, x0, sigma0=0.1, rng=seed, weights=w, max_evals=args.max_evals)
             se, st = evaluations_to_reach(cs.best_f, cs.seconds, float(np.sum(w * a.J)))
             # scalarized ARSO against CMA-ES on the same sum
-            sa = arso(obj, x0, seed=seed, criterion="scalar", weights=w, **opts)
+            sa = arso(obj, x0, rng=seed, criterion="scalar", weights=w, **opts)
             target = max(sa.scalar, cs.f)
             sae, sat = evaluations_to_reach(sa.best_scalar_history(), sa.history.seconds, target)
             ce, ct = evaluations_to_reach(cs.best_f, cs.seconds, target)

@@ -32,7 +32,7 @@ FD_REPORT = np.array(REPORT_TABLES["1.1"]["forward difference"])
 
 @pytest.fixture(scope="module")
 def study(aircraft):
-    return arso_study(aircraft, restarts=2, workers=1, seed=0, start="steady", max_trials=20000, n_stop=3000)
+    return arso_study(aircraft, T=0.5, restarts=2, workers=1, rng=0, start="steady", max_trials=20000, n_stop=3000)
 
 
 @pytest.fixture(scope="module")
@@ -182,7 +182,7 @@ def test_a_search_from_the_reports_own_points_stays(study):
     for man in ("one", "two"):
         obj = study.objective(man)
         for name in ("ARSO-2", "ARSO-3"):
-            r = arso(obj, REPORT_COEFFICIENTS[name], seed=1, sigma0=0.01, n_stop=1500, max_trials=3000,
+            r = arso(obj, REPORT_COEFFICIENTS[name], rng=1, sigma0=0.01, n_stop=1500, max_trials=3000,
                      bounds=(-3.0, 3.0))
             assert np.max(np.abs(r.x - REPORT_COEFFICIENTS[name])) < 1e-3, (man, name, r.x)
 

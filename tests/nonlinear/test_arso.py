@@ -103,13 +103,13 @@ def test_reset_after_failures_and_stop_reasons():
     while opt.stop() is None:
         opt.tell(opt.ask(), [2.0])
     assert opt.stop() == "stalled" and opt.trials == 13
-    t = arso(bowl, [1.0, 1.0], seed=0, target=[1e-2, 1e-1, 1e-1], max_trials=10**5)
+    t = arso(bowl, [1.0, 1.0], rng=0, target=[1e-2, 1e-1, 1e-1], max_trials=10**5)
     assert t.stop_reason == "target" and np.all(t.J <= [1e-2, 1e-1, 1e-1])
 
 
 def test_bounds_are_respected():
     for rule in ("redraw", "clip"):
-        r = arso(bowl, [0.9, 0.9], seed=3, bounds=(0.5, 1.0), sigma0=0.5, max_trials=500, bound_handling=rule)
+        r = arso(bowl, [0.9, 0.9], rng=3, bounds=(0.5, 1.0), sigma0=0.5, max_trials=500, bound_handling=rule)
         X = r.history.X
         assert np.all(X >= 0.5) and np.all(X <= 1.0)
     with pytest.raises(ValueError, match="outside the bounds"):
@@ -117,9 +117,9 @@ def test_bounds_are_respected():
 
 
 def test_seeded_reproducible_history_and_frozen_result():
-    a = arso(bowl, [1.0, 1.0], seed=7, max_trials=300)
-    b = arso(bowl, [1.0, 1.0], seed=7, max_trials=300)
-    c = arso(bowl, [1.0, 1.0], seed=8, max_trials=300)
+    a = arso(bowl, [1.0, 1.0], rng=7, max_trials=300)
+    b = arso(bowl, [1.0, 1.0], rng=7, max_trials=300)
+    c = arso(bowl, [1.0, 1.0], rng=8, max_trials=300)
     np.testing.assert_array_equal(a.history.X, b.history.X)
     assert not np.array_equal(a.history.X, c.history.X)
     h = a.history
@@ -136,13 +136,13 @@ def test_seeded_reproducible_history_and_frozen_result():
 
 
 def test_arso_converges_on_a_shared_minimum():
-    r = arso(bowl, [1.0, 1.0], seed=0, sigma0=0.1, max_trials=5000, n_stop=500)
+    r = arso(bowl, [1.0, 1.0], rng=0, sigma0=0.1, max_trials=5000, n_stop=500)
     np.testing.assert_allclose(r.x, [0.3, -0.2], atol=2e-2)
 
 
 def test_literal_mean_rule_crawls():
-    fwd = arso(bowl, [3.0, 3.0], seed=0, sigma0=0.05, max_trials=2000, n_stop=2000)
-    lit = arso(bowl, [3.0, 3.0], seed=0, sigma0=0.05, max_trials=2000, n_stop=2000, mean_rule="literal")
+    fwd = arso(bowl, [3.0, 3.0], rng=0, sigma0=0.05, max_trials=2000, n_stop=2000)
+    lit = arso(bowl, [3.0, 3.0], rng=0, sigma0=0.05, max_trials=2000, n_stop=2000, mean_rule="literal")
     assert np.all(fwd.J < lit.J)
 
 
@@ -150,7 +150,7 @@ def test_multistart_in_worker_processes_matches_serial(aircraft):
     """Workers re-create the numba-compiled model from its source; seeds come from SeedSequence.spawn."""
     obj = OperatorObjective(aircraft, "one", 0.5, start="steady")
     starts = [[1.0, 0.0], [1.2, -0.2]]
-    kw = dict(seed=11, sigma0=0.01, max_trials=300, n_stop=1000, bounds=(-3, 3))
+    kw = dict(rng=11, sigma0=0.01, max_trials=300, n_stop=1000, bounds=(-3, 3))
     serial = arso_multistart(obj, starts, workers=1, **kw)
     parallel = arso_multistart(obj, starts, workers=2, **kw)
     for a, b in zip(serial.runs, parallel.runs):
@@ -162,21 +162,21 @@ def test_multistart_in_worker_processes_matches_serial(aircraft):
 
 def test_cmaes_and_evaluations_to_reach():
     f = lambda x: np.array([np.sum((np.asarray(x) - 0.5) ** 2)])  # noqa: E731
-    r = cmaes(f, [0.0, 0.0], sigma0=0.3, seed=1, max_evals=2000)
+    r = cmaes(f, [0.0, 0.0], sigma0=0.3, rng=1, max_evals=2000)
     np.testing.assert_allclose(r.x, [0.5, 0.5], atol=1e-4)
-    r2 = cmaes(f, [0.0, 0.0], sigma0=0.3, seed=1, max_evals=2000)
+    r2 = cmaes(f, [0.0, 0.0], sigma0=0.3, rng=1, max_evals=2000)
     np.testing.assert_array_equal(r.best_f, r2.best_f)
     assert np.all(np.diff(r.best_f) <= 0)
     n, s = evaluations_to_reach(r.best_f, r.seconds, 1e-3)
     assert n is not None and r.best_f[n - 1] <= 1e-3 and (n == 1 or r.best_f[n - 2] > 1e-3) and s >= 0
     assert evaluations_to_reach(r.best_f, r.seconds, -1.0) == (None, None)
-    t = cmaes(f, [0.0, 0.0], sigma0=0.3, seed=1, target=1e-2)
+    t = cmaes(f, [0.0, 0.0], sigma0=0.3, rng=1, target=1e-2)
     assert t.stop_reason == "target" and t.f <= 1e-2
 
 
 def test_compare_with_arso_on_a_vector_objective():
-    res = arso(bowl, [1.0, 1.0], seed=0, max_trials=2000, n_stop=300)
-    c = compare_with_arso(bowl, res, seed=0, weights=[1.0, 1.0, 1.0])
+    res = arso(bowl, [1.0, 1.0], rng=0, max_trials=2000, n_stop=300)
+    c = compare_with_arso(bowl, res, rng=0, weights=[1.0, 1.0, 1.0])
     assert c.arso_evaluations <= res.evaluations
     assert c.cma_dominate_evaluations is not None and c.cma_sum_evaluations is not None
     assert np.all(bowl(c.cma_dominate_x) <= res.J * (1 + 1e-12))

@@ -190,6 +190,12 @@ def test_cli_parallel_bad_input_exits_2(tmp_path):
     r = _sdp("parallel", str(p))
     assert r.exit_code == 2 and "T must be" in r.output
     assert "Traceback" not in r.output
+    # no default frame times: T and baseline_T must be given
+    for line, key in (("T = [0.05, 0.025]\n", "[parallel.T]"), ("baseline_T = 0.03125\n", "[parallel.baseline_T]")):
+        p = _project(tmp_path)
+        p.write_text(p.read_text().replace(line, ""))
+        r = _sdp("parallel", str(p))
+        assert r.exit_code == 2 and key in r.output and "Traceback" not in r.output, r.output
 
 
 def _mpi_ok() -> bool:

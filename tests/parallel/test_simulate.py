@@ -178,3 +178,27 @@ def test_bad_input_is_one_line_value_error(short_period, kwargs, match):
     with pytest.raises(ValueError, match=match) as ei:
         simulate(short_period, part, method, T, **kw)
     assert "\n" not in str(ei.value)
+
+
+def test_every_registry_method_the_partitioned_loops_run_agrees_with_the_serial_simulator(short_period):
+    """parallel reads the one integration registry: every explicit Adams / Runge-Kutta record
+    (ab5, rk3, rk2-midpoint included), by any spelling, agrees with the serial binary64 loop;
+    the others are refused naming the valid ones."""
+    from sdpkit import integration as integ
+    from sdpkit.parallel import METHOD_NAMES, method
+
+    assert set(METHOD_NAMES) == {"euler", "ab2", "ab3", "ab4", "ab5", "delayed-tustin", "rk2", "rk2-midpoint", "rk3",
+                                 "rk4"}
+    for name in METHOD_NAMES:
+        rec = integ.get(name)
+        assert method(name.upper()).order == rec.order
+        ser = simulate_linear(A_SP, np.reshape(B_SP, (3, 1)), 1.0, 0.01, t_final=1.0, method=name, format="binary64")
+        for part in (None, [[0], [1], [2]]):
+            run = simulate(short_period, part, name, 0.01, format="binary64")
+            scale = np.max(np.abs(ser.x))
+            assert np.max(np.abs(run.X - ser.x)) <= 1e-12 * scale, (name, part)
+    for bad in ("milne", "trapezoid", "hamming", "am4"):
+        with pytest.raises(ValueError, match="valid methods: .*'rk3'"):
+            method(bad)
+    with pytest.raises(ValueError, match="unknown method 'ab9'"):
+        method("ab9")

@@ -108,15 +108,20 @@ def test_the_reports_claim(study):
 def test_study_is_reproducible_with_stochastic_rounding():
     kw = dict(t_final=2.0, T=[0.001, 0.01], formats=["bfloat16"], roundings=["stochastic"], methods=["euler"],
               claim=None)
-    a = wordlength_study(A, B, seed=3, **kw)
-    b = wordlength_study(A, B, seed=3, **kw)
-    c = wordlength_study(A, B, seed=4, **kw)
+    a = wordlength_study(A, B, rng=3, **kw)
+    b = wordlength_study(A, B, rng=3, **kw)
+    c = wordlength_study(A, B, rng=4, **kw)
     assert np.array_equal(a.curves[0].state_error, b.curves[0].state_error)
     assert not np.array_equal(a.curves[0].state_error, c.curves[0].state_error)
     with pytest.raises(ValueError, match="T_min < T_max"):
         wordlength_study(A, B, T_min=0.1, T_max=0.01)
     with pytest.raises(ValueError, match="valid formats"):
-        wordlength_study(A, B, formats=["binary8"])
+        wordlength_study(A, B, T=[0.01], formats=["binary8"])
+    with pytest.raises(ValueError, match="no default"):
+        wordlength_study(A, B)
+    with pytest.warns(DeprecationWarning, match="seed= is deprecated"):
+        d = wordlength_study(A, B, seed=3, **kw)
+    assert np.array_equal(d.curves[0].state_error, a.curves[0].state_error)
     with pytest.raises(ValueError, match="claim"):
         wordlength_study(A, B, T=[0.01], claim={"fast": {}})
 

@@ -50,7 +50,7 @@ def cmaes(
     x0: Sequence[float],
     *,
     sigma0: float = 0.1,
-    rng: Any = 0,
+    rng: Any = None,
     seed: Any = UNSET,
     weights: Sequence[float] | None = None,
     max_evals: int = 5000,
@@ -65,7 +65,7 @@ def cmaes(
     ``scalarization="sum"``: ``sum(weights * J)`` (the scalarized ARSO criterion);
     ``"max"``: ``max(weights * J)`` (with ``weights = 1 / J_target`` a value <= 1 means
     J_target is reached in every element, the vector criterion's sense of "as good").
-    ``rng`` is a seed (a whole number >= 0, cma's own seeding) or a numpy Generator (one
+    ``rng`` is a seed (a whole number >= 0, cma's own seeding; default 0) or a numpy Generator (one
     seed is drawn from it); ``seed=`` is its deprecated former name. ``target`` stops the run once
     the best value is at or below it; ``bounds`` are the same for every coordinate.
     """
@@ -79,6 +79,8 @@ def cmaes(
     if not (sigma0 > 0 and math.isfinite(sigma0)):
         raise ValueError(f"sigma0 must be > 0, got {sigma0!r}")
     rng = take_rng(rng, seed, "cmaes")
+    if rng is None:
+        rng = 0
     if isinstance(rng, np.random.Generator):
         rng = int(rng.integers(0, 2**31 - 2))
     if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
@@ -186,7 +188,7 @@ class Comparison:
         return None if not self.cma_dominate_evaluations else self.arso_evaluations / self.cma_dominate_evaluations
 
 
-def compare_with_arso(objective, arso_result, *, rng: Any = 0, sigma0: float = 0.1, max_evals: int = 5000,
+def compare_with_arso(objective, arso_result, *, rng: Any = None, sigma0: float = 0.1, max_evals: int = 5000,
                       weights: Sequence[float] | None = None, seed: Any = UNSET) -> Comparison:
     """Run CMA-ES from ARSO's starting point to ARSO's final J (see :class:`Comparison`).
 

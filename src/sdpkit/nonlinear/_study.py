@@ -351,7 +351,7 @@ def arso_study(
     T_compare: float | None = None,
     terms: Sequence[int] = (1, 2, 3),
     restarts: int = 2,
-    rng: int | np.random.SeedSequence = 0,
+    rng: int | np.random.SeedSequence | None = None,
     workers: int | None = None,
     start: str = "rk4",
     convention: str = "held",
@@ -378,6 +378,7 @@ def arso_study(
     """
     t0 = time.perf_counter()
     seed = take_rng(rng, arso_options.pop("seed", UNSET), "arso_study")
+    seed = 0 if seed is None else seed
     if isinstance(seed, np.random.Generator):
         raise ValueError("rng must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
     if T is None:

@@ -110,7 +110,7 @@ def tune_operator(
     *,
     terms: int = 2,
     maneuver: str | None = None,
-    rng: int = 0,
+    rng: int | None = None,
     restarts: int = 1,
     workers: int | None = None,
     x0: Sequence[float] | None = None,
@@ -136,6 +136,7 @@ def tune_operator(
     from ._study import DEFAULT_ARSO_OPTIONS, nested_levels
 
     rng = take_rng(rng, seed, "tune_operator")
+    rng = 0 if rng is None else rng
     if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
         raise ValueError(f"rng must be a whole number >= 0, got {rng!r}")
     rng = int(rng)

@@ -1,13 +1,13 @@
 """The ``[wordlength]`` table of a project file -> the word-length study -> report sections.
 
-Keys (all optional; defaults in brackets)::
+Keys (all optional except the steps: ``T``, or ``T_min`` and ``T_max``)::
 
     [wordlength]
     formats   = ["binary32", "sdp47"]     # names (sdpkit.precision.formats()), "t<bits>", or tables
     roundings = ["nearest", "zero"]       # sdpkit.precision.roundings()
     methods   = ["euler", "ab2"]          # names, or lists of lambdas
     t_final   = 10.0                      # seconds
-    T_min     = 1e-4                      # log-spaced steps T_min .. T_max (seconds) ...
+    T_min     = 1e-4                      # log-spaced steps T_min .. T_max (seconds, no default) ...
     T_max     = 0.1
     n_T       = 25
     # T       = [0.001, 0.002, ...]       # ... or the steps themselves
@@ -96,11 +96,13 @@ def study_from_table(table: Mapping[str, Any], ctx) -> WordLengthStudy:
             v = table[k]
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ctx.error(f"wordlength.{k}", f"must be an integer, got {v!r}")
-            kw[k] = v
+            kw["rng" if k == "seed" else k] = v
     if "T" in table:
         if not isinstance(table["T"], list):
             raise ctx.error("wordlength.T", "must be a list of steps in seconds")
         kw["T"] = table["T"]
+    elif "T_min" not in table or "T_max" not in table:
+        raise ctx.error("wordlength.T", "missing: the steps T = [...] or T_min and T_max (seconds); there is no default")
     if "states" in table:
         kw["state_names"] = table["states"]
     if "startup" in table:

@@ -28,6 +28,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._random import UNSET, take_rng
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
 from ._reference import step_states
@@ -232,13 +233,15 @@ def _claim_case(spec: Any, what: str) -> ClaimCase:
     )
 
 
-def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) -> np.ndarray:
+def _steps_grid(T: Any, T_min: float | None, T_max: float | None, n_T: int, t_final: float) -> np.ndarray:
     if T is not None:
         try:
             arr = np.array(sorted(float(v) for v in T))
         except (TypeError, ValueError):
             raise ValueError(f"T must be a list of steps in seconds, got {T!r}") from None
     else:
+        if T_min is None or T_max is None:
+            raise ValueError("give the steps T=[...] or the range T_min=, T_max= (seconds); there is no default")
         if not (isinstance(n_T, (int, np.integer)) and not isinstance(n_T, bool) and 2 <= n_T <= 1000):
             raise ValueError(f"n_T must be an integer from 2 to 1000, got {n_T!r}")
         if not (math.isfinite(T_min) and math.isfinite(T_max) and 0 < T_min < T_max):
@@ -261,25 +264,27 @@ def wordlength_study(
     amplitude: float = 1.0,
     t_final: float = 10.0,
     T: Sequence[float] | None = None,
-    T_min: float = 1e-4,
-    T_max: float = 0.1,
+    T_min: float | None = None,
+    T_max: float | None = None,
     n_T: int = 25,
     formats: Sequence[Any] = ("binary32", "sdp47"),
     roundings: Sequence[str] = ("nearest", "zero"),
     methods: Sequence[Any] = ("euler", "ab2"),
     claim: Mapping[str, Any] | None | bool = True,
-    seed: int = 0,
+    rng: int | None = None,
     state_names: Sequence[str] | None = None,
     startup: str = "rk4",
     progress: Callable[[str, int], Callable[[], None]] | None = None,
+    seed: Any = UNSET,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
-    ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced). Every
+    ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced); there is no
+    default range (the report's is ``T_min=1e-4, T_max=0.1``). Every
     combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
-    or None/False. ``seed`` drives stochastic rounding (each configuration and step gets
-    its own stream). ``progress(description, total)`` returns a callable run once per
+    or None/False. ``rng`` (a whole number >= 0; ``seed=`` is its deprecated former name)
+    drives stochastic rounding (each configuration and step gets its own stream). ``progress(description, total)`` returns a callable run once per
     simulation.
     """
     A = _matrix("A", A)
@@ -293,8 +298,10 @@ def wordlength_study(
     t_final = float(t_final)
     if not (math.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive number of seconds, got {t_final!r}")
+    seed = take_rng(rng, seed, "wordlength_study")
+    seed = 0 if seed is None else seed
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        raise ValueError(f"rng must be a whole number >= 0, got {seed!r}")
     hs = _steps_grid(T, T_min, T_max, n_T, t_final)
     fmts = [get_format(f) for f in formats]
     rnds = [canonical_rounding(r) for r in roundings]
