@@ -14,9 +14,10 @@ import numpy as np
 
 from . import diagnostics as dg
 from .methods import discretize
-from .metrics import error_indices, level, relative_to_envelope, roundoff_floor
+from .metrics import level, relative_to_envelope
 from .model import DiscreteModel
 from .reference import reference, time_grid
+from .scoring import error_indices, roundoff_floor
 from .signals import Signal
 from .systems import LTISystem, as_system, ss
 
@@ -221,4 +222,4 @@ def _evaluate(plan: _Plan, spec: MethodSpec, T: float, sigs: Sequence[Signal], i
 def _levels(vals: Mapping[str, float], yr: np.ndarray, t_final: float) -> dict[str, str]:
     scale = float(np.max(np.abs(yr))) if yr.size else 0.0
     R = float(np.max(yr) - np.min(yr)) if yr.size else 0.0
-    return {i: level(v, roundoff_floor(i, scale, t_final, R)) for i, v in vals.items()}
+    return {i: level(v, roundoff_floor(i, scale, t_final, R, yr.shape[0] if yr.ndim else 1)) for i, v in vals.items()}

@@ -28,7 +28,7 @@ from typing import Any
 
 from ._blas import blas_single_threaded
 from .diagnostics import HORIZON_PERIODS
-from .metrics import INDICES
+from .scoring import canonical_index
 
 __all__ = ["MAX_HALVINGS", "RTOL", "STEP", "BudgetEntry", "Recommendation", "parse_budget", "recommend"]
 
@@ -54,9 +54,10 @@ def parse_budget(budget: Any) -> dict[str, float]:
         raise ValueError("a budget is a non-empty table of error index -> bound, e.g. { mse = 1e-4 }")
     out = {}
     for k, v in budget.items():
-        key = str(k).strip().lower()
-        if key not in INDICES:
-            raise ValueError(f"unknown error index {k!r} in the budget; valid indices: {', '.join(INDICES)}")
+        try:
+            key = canonical_index(k)
+        except ValueError as exc:
+            raise ValueError(f"{exc} (in the budget)") from None
         try:
             b = float(v)
         except (TypeError, ValueError):

@@ -41,7 +41,7 @@ from ._blas import blas_single_threaded
 from ._channels import TOTAL, _evaluate, _Plan
 from .errors import LimitError
 from .methods import check_period, get_method
-from .metrics import INDICES
+from .scoring import canonical_index
 from .signals import Signal, signal_from_spec
 from .systems import LTISystem
 
@@ -387,7 +387,7 @@ def sweep(
     ``system``: a continuous system (SISO or MIMO) or a :class:`sdpkit.ClosedLoop`.
     ``methods``: names (``"tustin"``), :class:`MethodSpec` or dicts with options.
     ``periods``: sampling periods in seconds. ``inputs``: signals or their specs.
-    ``indices``: names from :data:`sdpkit.metrics.INDICES`. ``t_final``: horizon in s
+    ``indices``: names from :data:`sdpkit.scoring.INDICES` (aliases accepted). ``t_final``: horizon in s
     (every period must fit at least twice). ``progress(description, total)`` may
     return a callable invoked once per (method, period). ``frame_delay``: every model's
     output used that many frames late (a real-time simulator's computation delay, measured
@@ -408,10 +408,7 @@ def sweep(
     labels = [s.label for s in sigs]
     if len(set(labels)) != len(labels):
         raise ValueError(f"inputs must differ, got {labels}")
-    idx = [str(i).strip().lower() for i in indices]
-    for i in idx:
-        if i not in INDICES:
-            raise ValueError(f"unknown error index {i!r}; valid indices: {', '.join(INDICES)}")
+    idx = [canonical_index(i) for i in indices]
     if not idx:
         raise ValueError("no error indices given")
     if len(set(idx)) != len(idx):

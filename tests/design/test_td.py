@@ -149,8 +149,8 @@ def test_prototypes_best_on_own_class_and_each_criterion_best_on_its_index():
     classes = [sd.step(), sd.ramp(), sd.sine(1.0, 1.0), sd.sine(1.0, 3.0), user]
     res = {c: td(FOURTH, T, inputs=classes, criterion=c, exact_poles=True, t_final=tf, combined=True)
            for c in ("minmax", "l1", "l2")}
-    key = {"minmax": "max_error", "l1": "l1_error", "l2": "l2_error"}
-    atol = {"max_error": 1e-9, "l1_error": 1e-7, "l2_error": 1e-8}   # rounding (step and ramp are fitted exactly)
+    key = {"minmax": "max", "l1": "l1", "l2": "l2"}
+    atol = {"max": 1e-9, "l1": 1e-7, "l2": 1e-8}   # rounding (step and ramp are fitted exactly)
     for c, r in res.items():
         X = r.cross(key[c])
         assert X.shape == (len(classes) + 1, len(classes))
@@ -295,10 +295,10 @@ def test_cli_json():
     r = run.invoke(app, args)
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
-    assert set(out) == {"num", "den", "gain", "max_error", "l1_error", "l2_error"}
+    assert set(out) == {"num", "den", "gain", "max", "l1", "l2"}  # sdpkit.scoring's names
     ref = td(FOURTH, 0.05, 4, 4, inputs=[sd.sine(1, 1)], exact_poles=True, t_final=10.0)
     np.testing.assert_allclose(out["num"], ref.num, rtol=1e-9, atol=1e-15)
-    assert out["max_error"] == pytest.approx(ref.max_error, rel=1e-9)
+    assert out["max"] == pytest.approx(ref.max_error, rel=1e-9)
     r = run.invoke(app, args[:-1])                       # table output
     assert r.exit_code == 0 and "max error" in r.output
     r = run.invoke(app, ["design", "td", "--num", "1", "--den", "1 1", "--T", "0.1", "--pole-radius", "2"])
@@ -359,3 +359,27 @@ def test_evaluate_model_and_zone():
     assert np.all(np.abs(z.simulated - z.exact) <= z.half_width * (1 + 1e-12))
     assert z.half_width == pytest.approx(d.max_error, rel=1e-12)
     assert isinstance(d.as_dict()["num"], list)
+
+
+def test_td_indices_are_the_scoring_modules_with_the_former_names_as_aliases():
+    """One set of index names: TD's errors are sdpkit.scoring's max/l1/l2/mse/mae, computed
+    by scoring.score_model (checked here against numpy on the simulated error); the former
+    keys max_error/l1_error/l2_error read the same values."""
+    from sdpkit.scoring import canonical_index, score_model
+
+    tf, T = 6.0, 0.1
+    r = td(FOURTH, T, 2, 2, inputs=[sd.step(), sd.ramp()], t_final=tf)
+    d = r.design
+    for cls in ("step", "ramp"):
+        sig = sd.step() if cls == "step" else sd.ramp()
+        e = np.asarray(d.model.simulate(sig, tf).y) - np.asarray(sd.reference(FOURTH, sig, T=T, t_final=tf).y)
+        errs = d.errors[cls]
+        assert errs["max"] == errs["max_error"] == float(np.max(np.abs(e)))
+        assert errs["l1"] == errs["l1_error"] == pytest.approx(float(np.sum(np.abs(e))), rel=1e-14)
+        assert errs["l2_error"] == pytest.approx(float(np.linalg.norm(e)), rel=1e-14)
+        _, _, sc = score_model(d.model, FOURTH, sig, tf, ("max", "l1", "l2", "mse", "mae"))
+        assert dict(sc) == dict(errs)
+    np.testing.assert_array_equal(r.cross("max_error"), r.cross("max"))
+    assert canonical_index("L2_error") == "l2"
+    with pytest.raises(ValueError, match="valid keys"):
+        r.cross("itae")

@@ -178,7 +178,7 @@ def test_model_expression_non_real_refused_at_load(text, match):
 
 
 def test_fo_default_pole_radius_underflow_is_explained():
-    from sdpkit.design._fo_objective import default_pole_radius
+    from sdpkit.design import default_pole_radius
 
     assert math.isclose(default_pole_radius(sd.tf([1.0], [1.0, 1.0]), 0.1), math.exp(-0.1), rel_tol=1e-15)
     with pytest.raises(ValueError, match="default pole radius.*underflows.*give pole_radius"):

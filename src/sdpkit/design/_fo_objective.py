@@ -16,21 +16,6 @@ from .cascade import Cascade
 # ---------------------------------------------------------------------------------------------
 # the design
 # ---------------------------------------------------------------------------------------------
-def default_pole_radius(system: LTISystem, T: float, tol: float = 1e-12) -> float:
-    """``e^{T Re(s)}`` of the slowest pole (eq. 1-6), poles at s = 0 left out (1 if none)."""
-    p = np.asarray(system.poles)
-    p = p[np.abs(p) > tol]
-    if p.size == 0:
-        return 1.0
-    x = T * float(np.max(p.real))
-    r = float(min(1.0, math.exp(x)))
-    if r < 1e-300:
-        raise ValueError(
-            f"the default pole radius e^(T max Re s) = e^({x:.4g}) underflows at T = {T:g} s (the slowest "
-            f"pole is at Re s = {float(np.max(p.real)):.4g}/s); give pole_radius in (0, 1] or a smaller T")
-    return r
-
-
 class _Objective:
     """E(theta) and its gradient on a fixed grid, scaled by ``scale``.
 

@@ -71,7 +71,7 @@ def register_td(design_app: typer.Typer) -> None:
             x.add_column("design")
             for c in res.class_labels:
                 x.add_column(c, justify="right")
-            X = res.cross("max_error")
+            X = res.cross("max")
             for k, dd in enumerate(res.designs):
                 x.add_row(dd.label, *[f"{v:.4g}" for v in X[k]])
             con.print(x)

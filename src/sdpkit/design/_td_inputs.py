@@ -11,12 +11,15 @@ import numpy as np
 
 from ..model import DiscreteModel
 from ..reference import reference
+from ..scoring import Scores, aggregate, score_error, score_model
 from ..signals import Signal, signal_from_spec
 from ..systems import LTISystem, as_system
 from ._td_solve import CRITERIA
 
 #: the error measures every design is evaluated with, per input class
-ERROR_KEYS = ("max_error", "l1_error", "l2_error", "mse", "mae")
+#: the indices of every TD design on every class (:mod:`sdpkit.scoring` names; the former
+#: keys ``max_error``, ``l1_error``, ``l2_error`` are read as aliases)
+ERROR_KEYS = ("max", "l1", "l2", "mse", "mae")
 
 
 # ---- input classes and their exact responses -------------------------------------------
@@ -70,38 +73,30 @@ def _targets(sys: LTISystem, T: float, classes: Sequence[Signal], tf: float) -> 
     return out
 
 
-def _errors(e: np.ndarray) -> dict[str, float]:
-    e = np.asarray(e, float)
-    if not np.all(np.isfinite(e)):
-        return {k: float("inf") for k in ERROR_KEYS}
-    a = np.abs(e)
-    return {"max_error": float(np.max(a)), "l1_error": float(np.sum(a)), "l2_error": float(np.sqrt(np.sum(e * e))),
-            "mse": float(np.mean(e * e)), "mae": float(np.mean(a))}
+def _errors(e: np.ndarray) -> Scores:
+    """The TD indices of an error sequence (:func:`sdpkit.scoring.score_error`)."""
+    return score_error(e, ERROR_KEYS)
 
 
 def evaluate_model(model: DiscreteModel, system: Any, inputs: Any, t_final: float) -> dict[str, dict[str, float]]:
     """Errors of ``model`` on each input class, independently of how it was designed:
     ``model.simulate`` against :func:`sdpkit.reference` at ``0, T, ..., t_final``.
 
-    Returns ``{class label: {"max_error", "l1_error", "l2_error", "mse", "mae"}}`` with
-    ``l1_error = sum |e_k|``, ``l2_error = sqrt(sum e_k^2)`` (inf for a diverged run).
+    Returns ``{class label: {"max", "l1", "l2", "mse", "mae"}}`` with ``l1 = sum |e_k|``,
+    ``l2 = sqrt(sum e_k^2)`` (inf for a diverged run; the former names ``max_error``,
+    ``l1_error``, ``l2_error`` read the same values).
     """
     sys = as_system(system)
     out = {}
     for s in _classes(inputs):
-        ref = reference(sys, s, T=model.T, t_final=t_final)
-        r = model.simulate(s, t_final)
-        out[s.label] = _errors(np.asarray(r.y, float) - np.asarray(ref.y, float))
+        _r, _ref, sc = score_model(model, sys, s, t_final, ERROR_KEYS)
+        out[s.label] = sc
     return out
 
 
-def _aggregate(errors: Mapping[str, Mapping[str, float]], labels: Sequence[str]) -> dict[str, float]:
+def _aggregate(errors: Mapping[str, Mapping[str, float]], labels: Sequence[str]) -> Scores:
     """One set of indices over several classes: max of max, sum of L1, root-sum-square of L2."""
-    e = [errors[lab] for lab in labels]
-    n = len(e)
-    return {"max_error": max(x["max_error"] for x in e), "l1_error": sum(x["l1_error"] for x in e),
-            "l2_error": math.sqrt(sum(x["l2_error"] ** 2 for x in e)),
-            "mse": sum(x["mse"] for x in e) / n, "mae": sum(x["mae"] for x in e) / n}
+    return aggregate(errors, labels)
 
 
 def _criterion(v: Any) -> str:

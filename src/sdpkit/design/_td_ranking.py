@@ -11,8 +11,9 @@ import numpy as np
 
 from ..model import DiscreteModel
 from ..reference import reference
+from ..scoring import canonical_index, score_model
 from ..systems import LTISystem, as_system
-from ._td_inputs import _classes, _criterion, _errors, input_class
+from ._td_inputs import _classes, _criterion, input_class
 from ._td_result import TDDesign, TDResult
 from ._td_solve import CRITERIA
 
@@ -35,7 +36,9 @@ class Ranking:
     notes: Mapping[str, str] = field(default_factory=dict)
 
     def value(self, model: str, input: str, index: str = "mse") -> float:
-        k = {"mse": 2, "mae": 3, "max": 4}[index]
+        k = {"mse": 2, "mae": 3, "max": 4}.get(canonical_index(index))
+        if k is None:
+            raise ValueError(f"a ranking holds mse, mae and max, not {index!r}")
         for r in self.rows:
             if r[0] == model and r[1] == input:
                 return r[k]
@@ -94,8 +97,8 @@ def ranking(system: Any, T: float, t_final: float, *, inputs: Any = ("step", "ra
     def add(name: str, per_input: Mapping[str, DiscreteModel]) -> None:
         names.append(name)
         for s in classes:
-            e = _errors(np.asarray(per_input[s.label].simulate(s, t_final).y, float) - np.asarray(refs[s.label].y))
-            rows.append((name, s.label, e["mse"], e["mae"], e["max_error"]))
+            e = score_model(per_input[s.label], sys, s, t_final, ("mse", "mae", "max"), ref=refs[s.label])[2]
+            rows.append((name, s.label, e["mse"], e["mae"], e["max"]))
 
     for m in methods:
         import warnings as _w
@@ -148,9 +151,8 @@ def zone(design: TDDesign | DiscreteModel, system: Any, input: Any, t_final: flo
     model = design.model if isinstance(design, TDDesign) else design
     sys = as_system(system)
     s = input_class(input)
-    ref = reference(sys, s, T=model.T, t_final=t_final)
-    y = np.asarray(model.simulate(s, t_final).y, float)
-    e = y - np.asarray(ref.y, float)
-    hw = float(np.max(np.abs(e))) if np.all(np.isfinite(e)) else float("inf")
+    r, ref, sc = score_model(model, sys, s, t_final, ("max",))
+    y = np.asarray(r.y, float)
+    hw = sc["max"]
     lab = design.label if isinstance(design, TDDesign) else model.method
     return Zone(np.asarray(ref.t), np.asarray(ref.y), y, hw, lab, s.label)

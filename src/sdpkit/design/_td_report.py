@@ -70,7 +70,7 @@ def td_section(result: TDResult, title: str | None = None, figure_prefix: str = 
         coef_rows.append((d.label, d.solver, d.objective, d.gain, " ".join(f"{v:.6g}" for v in d.num),
                           " ".join(f"{v:.6g}" for v in d.den), float(d.spectral_radius)))
     tables = (
-        cross_table(result, "max_error"),
+        cross_table(result, "max"),
         cross_table(result, "mse"),
         Table(("design", "solver", "objective", "gain A", "num (desc. z)", "den (desc. z)", "max |pole|"),
               tuple(coef_rows), caption="coefficients of every design (descending powers of z, den[0] = 1)"),
@@ -203,7 +203,7 @@ def ranking_table(rank: Ranking, caption: str = "") -> Table:
         f"errors at the samples 0..{rank.t_final:g} s, T = {rank.T:g} s, against the exact response"))
 
 
-def cross_table(result: TDResult, key: str = "max_error") -> Table:
+def cross_table(result: TDResult, key: str = "max") -> Table:
     """:meth:`TDResult.cross` as a report table (design x class)."""
     X = result.cross(key)
     rows = [(f"designed for {d.label}", *map(float, X[i])) for i, d in enumerate(result.designs)]

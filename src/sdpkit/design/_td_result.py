@@ -10,6 +10,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..model import DiscreteModel
+from ..scoring import Scores, canonical_index
 from ..signals import Signal
 from ..systems import LTISystem
 from ._td_inputs import ERROR_KEYS, _aggregate
@@ -40,7 +41,8 @@ class TDDesign:
         exact response when normalized).
     start_objective : the same for the linear start (poles mapped, numerator exact);
         equal to ``objective`` for a linear design, never below it.
-    errors : ``{class label: {"max_error", "l1_error", "l2_error", "mse", "mae"}}`` for
+    errors : ``{class label: {"max", "l1", "l2", "mse", "mae"}}`` (:mod:`sdpkit.scoring`
+        names; ``max_error``, ``l1_error``, ``l2_error`` read as aliases) for
         every class of the study, from an independent simulation of :attr:`model`
         (:meth:`DiscreteModel.simulate` against :func:`sdpkit.reference`).
     solver : what solved it (``"highs-lp (minmax)"``, ``"lstsq"``, SLSQP on the epigraph
@@ -67,7 +69,7 @@ class TDDesign:
             v = np.array(getattr(self, k), dtype=float)
             v.setflags(write=False)
             object.__setattr__(self, k, v)
-        object.__setattr__(self, "errors", {k: dict(v) for k, v in self.errors.items()})
+        object.__setattr__(self, "errors", {k: Scores(v) for k, v in self.errors.items()})
 
     @property
     def num(self) -> np.ndarray:
@@ -116,15 +118,15 @@ class TDDesign:
 
     @property
     def max_error(self) -> float:
-        return self.design_errors()["max_error"]
+        return self.design_errors()["max"]
 
     @property
     def l1_error(self) -> float:
-        return self.design_errors()["l1_error"]
+        return self.design_errors()["l1"]
 
     @property
     def l2_error(self) -> float:
-        return self.design_errors()["l2_error"]
+        return self.design_errors()["l2"]
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly summary (``num``/``den`` descending in z, ``den[0] == 1``)."""
@@ -215,13 +217,19 @@ class TDResult:
                 return d
         raise KeyError(f"no design {label!r}; designs: {', '.join(d.label for d in self.designs)}")
 
-    def cross(self, key: str = "max_error") -> np.ndarray:
-        """``key`` of every design (rows, :attr:`designs`) on every class (columns)."""
+    def cross(self, key: str = "max") -> np.ndarray:
+        """``key`` of every design (rows, :attr:`designs`) on every class (columns); an index
+        name of :mod:`sdpkit.scoring` (``max``, ``l1``, ``l2``, ``mse``, ``mae``; the former
+        ``max_error``, ``l1_error``, ``l2_error`` accepted)."""
+        try:
+            key = canonical_index(key)
+        except ValueError:
+            key = str(key)
         if key not in ERROR_KEYS:
             raise ValueError(f"unknown error key {key!r}; valid keys: {', '.join(ERROR_KEYS)}")
         return np.array([[d.errors[c][key] for c in self.class_labels] for d in self.designs])
 
-    def choose(self, key: str = "max_error") -> TDDesign:
+    def choose(self, key: str = "max") -> TDDesign:
         """The design whose largest ratio ``error / best error of that class`` is smallest."""
         X = self.cross(key)
         best = np.min(X, axis=0)
@@ -232,8 +240,8 @@ class TDResult:
     def summary(self) -> dict[str, Any]:
         """What ``sdp design td --json`` prints: :attr:`design`'s coefficients and errors."""
         d = self.design
-        return {"num": d.num.tolist(), "den": d.den.tolist(), "gain": d.gain, "max_error": d.max_error,
-                "l1_error": d.l1_error, "l2_error": d.l2_error}
+        return {"num": d.num.tolist(), "den": d.den.tolist(), "gain": d.gain, "max": d.max_error,
+                "l1": d.l1_error, "l2": d.l2_error}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly: the summary plus every design and the cross table."""

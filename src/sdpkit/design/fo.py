@@ -42,10 +42,10 @@ from ._fo_objective import (
     _Objective,
     _PoleObjective,
     _projected_gradient,
-    default_pole_radius,
 )
 from ._fo_result import FOResult, at_period, frequency_error
-from .cascade import Cascade, _count, steady_state_target
+from ._structure import default_pole_radius, design_counts
+from .cascade import Cascade, _count
 from .optimizers import OPTIMIZERS, minimize
 
 __all__ = ["fo", "FOOptions", "FOResult", "frequency_grid", "frequency_error", "at_period", "compare_responses", "ModelResponse",
@@ -264,23 +264,9 @@ def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FO
     polish_key = polish if polish is not None else ("lbfgsb" if opt_key == "lbfgsbjit" else opt_key)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
-    n = len(ps)
-    nonzero = ps[np.abs(ps) > 1e-12]
-    n_cplx_sys = int(np.sum(np.abs(nonzero.imag) > 1e-12))
-    m, S, ss_what = steady_state_target(sys, T)
-    if NP is None:
-        NP = n
-    if NZ is None:
-        NZ = NP
-    fixed = np.exp(nonzero * T) if exact_poles else np.zeros(0, complex)
-    if exact_poles and NP < n:
-        raise ValueError(f"poles (NP) = {NP}: exact poles need NP >= the system's {n} poles")
-    if NCP is None:
-        if exact_poles:
-            NCP = n_cplx_sys
-        else:
-            free = max(NP - max(m, 0), 0)
-            NCP = min(n_cplx_sys, free - free % 2)
+    k = design_counts(sys, T, NZ, NP, NCP, bool(exact_poles))  # the one structure rule (TD's too)
+    NZ, NP, NCP, m, S, ss_what = k.zeros, k.poles, k.complex_poles, k.integrators, k.steady_state, k.steady_state_what
+    fixed = np.exp(k.nonzero_poles * T) if exact_poles else np.zeros(0, complex)
     r = default_pole_radius(sys, T) if o.pole_radius is None else o.pole_radius
     cascade = Cascade(NZ, NP, NCP, radius=r, min_phase=bool(min_phase), fixed_poles=fixed, integrators=m,
                       gain="steady-state", steady_state=S)
@@ -454,8 +440,8 @@ def compare_responses(system: Any, models: Any, inputs: Sequence[Any], t_final: 
     ``T`` (e.g. :func:`at_period` models run at another frame time) and is compared with
     the exact reference at that ``T``'s instants. ``inputs``: signals or their specs.
     """
-    from ..metrics import error_indices
     from ..reference import reference
+    from ..scoring import score_model
     from ..signals import Signal, signal_from_spec
 
     sys = as_system(system)
@@ -470,8 +456,6 @@ def compare_responses(system: Any, models: Any, inputs: Sequence[Any], t_final: 
             key = (float(m.T), i)
             if key not in refs:
                 refs[key] = reference(sys, s, T=m.T, t_final=t_final)
-            ref = refs[key]
-            r = m.simulate(s, t_final)
-            errs = error_indices(r.y, ref.y, ref.t, tuple(indices))
+            r, ref, errs = score_model(m, sys, s, t_final, tuple(indices), ref=refs[key])
             out.append(ModelResponse(str(label), s.label, float(m.T), r, ref, errs, bool(m.stable and not r.diverged)))
     return tuple(out)
