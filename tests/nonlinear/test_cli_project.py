@@ -60,7 +60,7 @@ def test_sdp_arso_keeps_its_output_keys_at_the_documented_command():
 
 def test_sdp_arso_table_and_errors(tmp_path):
     res = runner.invoke(app, ["arso", str(EXAMPLES / "aircraft_model.toml"), "--terms", "1", "--max-trials", "50",
-                              "--maneuver", "two"])
+                              "--maneuver", "two", "--T", "0.5"])
     assert res.exit_code == 0, res.output
     assert "lambdas" in res.output and "J6" in res.output
     bad = tmp_path / "bad.toml"
@@ -82,6 +82,7 @@ def test_project_writes_the_tables(tmp_path):
         f"""title = "small ARSO study"
 [nonlinear]
 model = "{(EXAMPLES / 'aircraft_model.toml').as_posix()}"
+T = 0.5
 terms = [1, 2]
 restarts = 1
 seed = 3

@@ -188,7 +188,7 @@ def test_cli_parallel_bad_input_exits_2(tmp_path):
     p = _project(tmp_path)
     p.write_text(p.read_text().replace("T = [0.05, 0.025]", "T = [0.0]"))
     r = _sdp("parallel", str(p))
-    assert r.exit_code == 2 and "T must be" in r.output
+    assert r.exit_code == 2 and "[parallel.T] must be a non-empty list of frame times in seconds > 0" in r.output
     assert "Traceback" not in r.output
     # no default frame times: T and baseline_T must be given
     for line, key in (("T = [0.05, 0.025]\n", "[parallel.T]"), ("baseline_T = 0.03125\n", "[parallel.baseline_T]")):

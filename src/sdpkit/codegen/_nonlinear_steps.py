@@ -1,6 +1,6 @@
 """The integration step in C for the records of :mod:`sdpkit.integration`.
 
-Mirrors the loops of :mod:`sdpkit.nonlinear._integrators` over the shared tables
+Mirrors the loops of :mod:`sdpkit.nonlinear._loops` over the shared tables
 operation for operation: the explicit Runge-Kutta tableau loop (``_k_rk``), the Adams
 operator loop (``_k_operator``), the general multistep loop (``_k_lmm``: explicit
 formulas and PECE pairs) and the start-up (``_k_start``: rk4, repeat, euler, zero).
@@ -38,20 +38,12 @@ def _arr(v) -> list:
 
 
 def _weights(v) -> tuple[list[float], tuple[float, float]]:
-    """A table as integer weights and a scale (num, den), v = num / den * w (as the loops'
-    _weights); floats (user coefficients) keep their values with the scale (1, 1)."""
-    import math
-    from fractions import Fraction as Fr
+    """A table as integer weights and a scale (num, den), v = num / den * w: the loops' own
+    :func:`sdpkit.nonlinear._loops.weights`, as Python floats."""
+    from ..nonlinear._loops import weights
 
-    if not all(isinstance(x, (Fr, int)) for x in v):
-        return [float(x) for x in v], (1.0, 1.0)
-    fr = [Fr(x) for x in v]
-    den = 1
-    for x in fr:
-        den = den * x.denominator // math.gcd(den, x.denominator)
-    w = [int(x * den) for x in fr]
-    g = math.gcd(*[abs(x) for x in w if x]) or 1
-    return [float(x // g) for x in w], (float(g), float(den))
+    w, sc = weights(v)
+    return [float(x) for x in w], (float(sc[0]), float(sc[1]))
 
 
 def _lit(vs) -> str:

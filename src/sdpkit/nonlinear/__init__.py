@@ -67,7 +67,7 @@ from ._reference import (
 )
 from ._stepper import NonlinearState, NonlinearStepper
 from ._study import DEFAULT_ARSO_OPTIONS, ARSOLevel, ARSOStudy, StabilityRow, arso_study
-from ._tune import OperatorTuning, tune_operator, tuning_settings
+from ._tune import OperatorTuning, tune_operator
 
 __all__ = [
     # models
@@ -96,7 +96,6 @@ __all__ = [
     "NonlinearStepper",
     "OperatorTuning",
     "tune_operator",
-    "tuning_settings",
     "integrator",
     "operator",
     "operator_order",

@@ -45,7 +45,8 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         import numpy as np
 
         from ._modelfile import load_model
-        from ._tune import tune_operator, tuning_settings
+        from ._project import tuning_settings
+        from ._tune import tune_operator
 
         if not model_file.is_file():
             fail(f"model file {str(model_file)!r} does not exist")
@@ -55,7 +56,12 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             fail(f"--restarts must be >= 1, got {restarts}")
         if max_trials is not None and max_trials < 0:
             fail(f"--max-trials must be >= 0, got {max_trials}")
+        from ._reference import CONVENTIONS
+
+        if convention is not None and convention not in CONVENTIONS:
+            fail(f"--convention must be one of {list(CONVENTIONS)}, got {convention!r}")
         proj = tuning_settings(model_file)
+        model = load_model(model_file)
         if T is None and "T" not in proj:
             fail("give the frame time --T SECONDS (or T in the project's [nonlinear] table); there is no default")
         arso_kw = {k: proj[k] for k in ("sigma0", "n_reset", "n_stop", "max_trials", "bounds", "criterion",
@@ -71,7 +77,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         show = not json_out and sys.stderr.isatty()
         with _progress(show) as prog:
             tuning = tune_operator(
-                load_model(model_file), T if T is not None else proj["T"], terms=terms,
+                model, T if T is not None else proj["T"], terms=terms,
                 maneuver=maneuver if maneuver is not None else (proj.get("maneuvers") or (None,))[0],
                 rng=seed if seed is not None else proj.get("seed", 0), restarts=restarts, workers=workers, x0=x0,
                 nested=not flat, startup=startup or proj.get("start", "rk4"),

@@ -124,6 +124,26 @@ def _k_fill(X, F, r, start, U, P, d, cnt):  # pragma: no cover - compiled
             F[j, i] = d[i] if start == 1 else 0.0
 
 
+def _k_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):  # pragma: no cover - compiled
+    """The history part of frame ``a`` (row ``r``) of a method with history: a start-up
+    frame (returns True, X[r + 1] written), or x'(a) pushed onto F (returns False)."""
+    if a < nhist:
+        _k_start_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt)
+        return True
+    if a == 0 and (start == 1 or start == 3):
+        _k_fill(X, F, r, start, U, P, d, cnt)
+    rhs(X[r], U[r], P, d)  # noqa: F821
+    cnt[0] += 1
+    nx = X.shape[1]
+    if a > nhist or start == 1 or start == 3:
+        for j in range(F.shape[0] - 1, 0, -1):
+            for i in range(nx):
+                F[j, i] = F[j - 1, i]
+    for i in range(nx):
+        F[0, i] = d[i]
+    return False
+
+
 def _k_opc(X, F, p, k0, U, P, T, lam, start, lo, hi, cnt):  # pragma: no cover - compiled
     """Explicit Adams form ``x(k+1) = x(k) + T sum_j lam[j] f(k-j)`` from row ``p``."""
     n = X.shape[0] - 1
@@ -140,21 +160,10 @@ def _k_opc(X, F, p, k0, U, P, T, lam, start, lo, hi, cnt):  # pragma: no cover -
     xt = np.empty(nx)
     for r in range(p, n):
         a = r - p + k0
-        if a < nhist:
-            _k_start_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt)
+        if _k_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):
             if not _k_ok(X[r + 1], lo, hi):
                 return r
             continue
-        if a == 0 and (start == 1 or start == 3):
-            _k_fill(X, F, r, start, U, P, d, cnt)
-        rhs(X[r], U[r], P, d)  # noqa: F821
-        cnt[0] += 1
-        if a > nhist or start == 1 or start == 3:
-            for j in range(m - 1, 0, -1):
-                for i in range(nx):
-                    F[j, i] = F[j - 1, i]
-        for i in range(nx):
-            F[0, i] = d[i]
         for i in range(nx):
             s = 0.0
             for j in range(m):
@@ -249,7 +258,6 @@ def _k_lmm(X, F, p, k0, U, P, T, pa, pas, pb, pbs, ca, cas, cb, cbs, mode, nhist
     """
     n = X.shape[0] - 1
     nx = X.shape[1]
-    R = F.shape[0]
     if start == 1 or start == 3:
         nhist = 0
     d = np.empty(nx)
@@ -267,21 +275,10 @@ def _k_lmm(X, F, p, k0, U, P, T, pa, pas, pb, pbs, ca, cas, cb, cbs, mode, nhist
     gc = T * cbs[0] / cbs[1]
     for r in range(p, n):
         a = r - p + k0
-        if a < nhist:
-            _k_start_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt)
+        if _k_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):
             if not _k_ok(X[r + 1], lo, hi):
                 return r
             continue
-        if a == 0 and (start == 1 or start == 3):
-            _k_fill(X, F, r, start, U, P, d, cnt)
-        rhs(X[r], U[r], P, d)  # noqa: F821
-        cnt[0] += 1
-        if a > nhist or start == 1 or start == 3:
-            for j in range(R - 1, 0, -1):
-                for i in range(nx):
-                    F[j, i] = F[j - 1, i]
-        for i in range(nx):
-            F[0, i] = d[i]
         if mode == 0:
             for i in range(nx):
                 acc, s = _k_formula(X, F, r, i, T, pa, pas, pb, 0.0, False)
@@ -335,7 +332,7 @@ def _k_eval(x, u, P):  # pragma: no cover - compiled
 
 
 #: the templates, in definition order, compiled next to each model's rhs
-KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_start_frame, _k_fill, _k_opc, _k_operator, _k_past, _k_formula,
+KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_start_frame, _k_fill, _k_frame, _k_opc, _k_operator, _k_past, _k_formula,
                     _k_newton, _k_lmm, _k_rms, _k_operator_J, _k_eval)
 
 

@@ -32,12 +32,12 @@ Tables exported as CSV: ``table_1_1`` .. ``table_1_5``, ``arso_coefficients``,
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
+from .._schema import MISSING, TableReader
 from ..report import FigureItem, Section, Table
 
-__all__ = ["project_section", "PROJECT_KEYS", "settings_from_table"]
+__all__ = ["project_section", "PROJECT_KEYS", "settings_from_table", "tuning_settings"]
 
 PROJECT_KEYS = {
     "model", "maneuvers", "T", "T_compare", "terms", "restarts", "workers", "seed", "start", "jitter",
@@ -52,54 +52,53 @@ def settings_from_table(table: Mapping[str, Any], error) -> dict[str, Any]:
 
     ``error(key, problem)`` builds the exception to raise. Used by the project and the CLI.
     """
-    unknown = set(table) - PROJECT_KEYS
-    if unknown:
-        raise error("nonlinear", f"unknown keys {sorted(unknown)}; valid keys: {sorted(PROJECT_KEYS)}")
+    r = TableReader(table, "nonlinear", error)
+    r.only(PROJECT_KEYS)
     out: dict[str, Any] = {}
-
-    def num(key, lo=None, integer=False):
-        v = table[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
-            raise error(f"nonlinear.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
-        if not math.isfinite(float(v)) or (lo is not None and v < lo):
-            raise error(f"nonlinear.{key}", f"must be {'>= ' + str(lo) if lo is not None else 'finite'}, got {v!r}")
-        return v
-
     for key, lo in (("T", 1e-12), ("T_compare", 1e-12), ("sigma0", 1e-15), ("jitter", 0.0)):
-        if key in table:
-            out[key] = float(num(key, lo))
+        out[key] = r.number(key, lo=lo)
     for key, lo in (("restarts", 1), ("workers", 1), ("seed", 0), ("n_reset", 1), ("n_stop", 1), ("max_trials", 0)):
-        if key in table:
-            out[key] = int(num(key, lo, integer=True))
-    if "terms" in table:
-        t = table["terms"]
-        if not isinstance(t, list) or not t or not all(isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= 10 for k in t):
-            raise error("nonlinear.terms", f"expected a list of integers from 1 to 10, got {t!r}")
-        out["terms"] = tuple(t)
+        out[key] = r.integer(key, lo=lo)
+    terms = r.numbers("terms", integer=True, lo=1, hi=10, most=10, what="integers from 1 to 10")
+    out["terms"] = MISSING if terms is MISSING else tuple(terms)
     for key in ("maneuvers", "compare", "check"):
-        if key in table:
-            v = table[key]
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                raise error(f"nonlinear.{key}", f"expected a list of names, got {v!r}")
-            out[key] = tuple(v)
-    if "bounds" in table:
-        b = table["bounds"]
-        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in b) and b[0] < b[1]):
-            raise error("nonlinear.bounds", f"expected [lower, upper] with lower < upper, got {b!r}")
-        out["bounds"] = (float(b[0]), float(b[1]))
+        v = r.strings(key)
+        out[key] = MISSING if v is MISSING else tuple(v)
+    if "bounds" in r:
+        b = r.numbers("bounds", most=2, what="numbers [lower, upper]")
+        if len(b) != 2 or not b[0] < b[1]:
+            raise r.fail("bounds", f"expected [lower, upper] with lower < upper, got {table['bounds']!r}")
+        out["bounds"] = (b[0], b[1])
     for key, valid in (("start", ("rk4", "steady", "euler")), ("criterion", ("vector", "scalar")),
                        ("mean_rule", ("scan", "reversed", "forward", "literal")),
                        ("convention", ("held", "continuous"))):
-        if key in table:
-            if table[key] not in valid:
-                raise error(f"nonlinear.{key}", f"must be one of {list(valid)}, got {table[key]!r}")
-            out[key] = table[key]
+        out[key] = r.choice(key, valid)
     for key in ("cmaes", "classical_starts"):
-        if key in table:
-            if not isinstance(table[key], bool):
-                raise error(f"nonlinear.{key}", f"expected true or false, got {table[key]!r}")
-            out[key] = table[key]
-    return out
+        out[key] = r.boolean(key)
+    return {k: v for k, v in out.items() if v is not MISSING}
+
+
+def tuning_settings(path: Any) -> dict[str, Any]:
+    """The study settings of a project file's ``[nonlinear]`` table (empty for a model
+    file or a file without one). Bad values raise ``ValueError`` as ``FILE: [TABLE.KEY] problem``."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError):
+        return {}
+    nl = doc.get("nonlinear")
+    if "model" in doc or not isinstance(nl, dict):
+        return {}
+
+    def err(key, problem):
+        from ..errors import ConfigError
+
+        return ConfigError(f"{path}: [{key}] {problem}")
+
+    return settings_from_table({k: v for k, v in nl.items() if k != "model"}, err)
 
 
 def _table(study, name, caption, export):
@@ -118,9 +117,6 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
     if "model" not in table:
         raise ctx.error("nonlinear", "missing 'model' (the model file, relative to the project file)")
     settings = settings_from_table({k: v for k, v in table.items() if k != "model"}, ctx.error)
-    if "T" not in settings:
-        raise ctx.error("nonlinear.T", "missing: the frame time of the search in seconds (for example 0.5); "
-                        "there is no default")
     if not isinstance(table["model"], str):
         raise ctx.error("nonlinear.model", f"expected the name of a model file, got {table['model']!r}")
     try:
@@ -128,6 +124,9 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
     except ModelFileError as exc:
         raise ctx.error("nonlinear.model", str(exc)) from None
 
+    if "T" not in settings:
+        raise ctx.error("nonlinear.T", "missing: the frame time of the search in seconds (for example 0.5); "
+                        "there is no default")
     want_cma = settings.pop("cmaes", True)
     if "seed" in settings:
         settings["rng"] = settings.pop("seed")

@@ -4,8 +4,8 @@
 ``x(k+1) = x(k) + T sum_j lambda_j x'(k-j)`` for a model and one maneuver and returns an
 :class:`OperatorTuning` (the kept result, every run, the nested levels, and the settings,
 with :meth:`OperatorTuning.to_dict` the JSON ``sdp arso --json`` prints).
-:func:`tuning_settings` reads the ``[nonlinear]`` table of a project file (through the
-same reader the project uses) so the CLI only merges its flags over it.
+:func:`sdpkit.nonlinear._project.tuning_settings` reads the ``[nonlinear]`` table of a
+project file (the project's own reader) so the CLI only merges its flags over it.
 
 Three search shapes: nested (default: ARSO-1 from forward difference, then each
 ARSO-(j+1) from ARSO-j padded with a zero, so the k-term result is never worse in every
@@ -16,14 +16,13 @@ element than the (k-1)-term one), one run (``nested=False`` or a given ``x0``) a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from .._random import UNSET, take_rng
 
-__all__ = ["OperatorTuning", "tune_operator", "tuning_settings"]
+__all__ = ["OperatorTuning", "tune_operator"]
 
 Progress = Callable[[str, int], Callable[[], None]]
 
@@ -184,27 +183,3 @@ def tune_operator(
         res, runs = ms.best, ms.runs
     return OperatorTuning(model, man_obj.name, T, int(terms), rng, res, tuple(runs), tuple(levels), obj,
                           int(restarts), bool(nested), convention, startup, dict(options))
-
-
-def tuning_settings(path: str | Path) -> dict[str, Any]:
-    """The study settings of a project file's ``[nonlinear]`` table (empty for a model
-    file or a file without one). Bad values raise ``ValueError`` as ``FILE: [TABLE.KEY] problem``."""
-    import tomllib
-
-    from ._project import settings_from_table
-
-    path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError):
-        return {}
-    nl = doc.get("nonlinear")
-    if "model" in doc or not isinstance(nl, dict):
-        return {}
-
-    def err(key, problem):
-        from ..errors import ConfigError
-
-        return ConfigError(f"{path}: [{key}] {problem}")
-
-    return settings_from_table({k: v for k, v in nl.items() if k != "model"}, err)

@@ -34,10 +34,10 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
+from .._schema import TableReader
 from ..report import FigureItem, Section, Table
 from ._study import ParallelStudy, StudyCase, parallel_study
 from ._system import linear_system, model_system, with_feedback
@@ -47,13 +47,6 @@ __all__ = ["project_section", "study_from_table", "study_sections"]
 _KEYS = {"methods", "formats", "P", "schemes", "T", "processors", "target", "extrapolate", "slow_rate",
          "measure_threads", "frame_budget", "error_budget", "answer_P", "case", "baseline_format", "baseline_T"}
 _CASE_KEYS = {"name", "system", "A", "B", "u", "x0", "states", "model", "maneuver", "t_final", "feedback"}
-
-
-def _list(table, key, default, ctx, kind):
-    v = table.get(key, default)
-    if not isinstance(v, list) or not v:
-        raise ctx.error(f"parallel.{key}", f"must be a non-empty list of {kind}, got {v!r}")
-    return v
 
 
 def _case(spec: Mapping[str, Any], i: int, ctx) -> StudyCase:
@@ -98,47 +91,36 @@ def _case(spec: Mapping[str, Any], i: int, ctx) -> StudyCase:
 
 def study_from_table(table: Mapping[str, Any], ctx) -> ParallelStudy:
     """Run the study a ``[parallel]`` table describes (errors name the table's key)."""
-    if not isinstance(table, Mapping):
-        raise ctx.error("parallel", "must be a table")
-    unknown = set(table) - _KEYS
-    if unknown:
-        raise ctx.error("parallel", f"unknown keys {sorted(unknown)}; valid keys: {sorted(_KEYS)}")
+    r = TableReader(table, "parallel", ctx.error)
+    r.only(_KEYS)
     cases_spec = table.get("case")
     if not isinstance(cases_spec, list) or not cases_spec:
         raise ctx.error("parallel.case", "add at least one [[parallel.case]] table")
     cases = [_case(c, i, ctx) for i, c in enumerate(cases_spec)]
     kw: dict[str, Any] = {
-        "methods": [str(m) for m in _list(table, "methods", ["euler", "ab2", "ab3", "rk2", "rk4"], ctx, "method names")],
-        "formats": [str(f) for f in _list(table, "formats", ["binary32"], ctx, "format names")],
-        "P": _list(table, "P", [1, 2], ctx, "integers"),
-        "schemes": [str(s) for s in _list(table, "schemes", ["synchronous", "pipelined", "multirate"], ctx, "schemes")],
-        "T": _list(table, "T", None, ctx, "frame times in seconds"),
-        "processors": [str(p) for p in _list(table, "processors", ["am9511-1977", "modern-core"], ctx, "processors")],
+        "methods": r.strings("methods", default=["euler", "ab2", "ab3", "rk2", "rk4"], what="method names"),
+        "formats": r.strings("formats", default=["binary32"], what="format names"),
+        "P": r.numbers("P", integer=True, lo=1, hi=64, default=[1, 2], what="integers from 1 to 64"),
+        "schemes": r.strings("schemes", default=["synchronous", "pipelined", "multirate"], what="schemes"),
+        "T": r.numbers("T", positive=True, required="the frame times in seconds, e.g. [0.03125, 0.01]; there is no "
+                       "default", what="frame times in seconds"),
+        "processors": r.strings("processors", default=["am9511-1977", "modern-core"], what="processors"),
     }
     for key in ("target", "baseline_format"):
-        if key in table:
-            kw[key] = str(table[key])
-    if "baseline_T" not in table:
-        raise ctx.error("parallel.baseline_T", "missing: the long-word single processor's frame time in seconds "
-                        "(for example 0.03125); there is no default")
-    for key in ("frame_budget", "error_budget", "baseline_T"):
-        if key in table:
-            v = table[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
-                raise ctx.error(f"parallel.{key}", f"must be a positive number, got {v!r}")
-            kw[key] = float(v)
+        if key in r:
+            kw[key] = r.string(key)
+    kw["baseline_T"] = r.number("baseline_T", positive=True, required="the long-word single processor's frame "
+                                "time in seconds (for example 0.03125); there is no default")
+    for key in ("frame_budget", "error_budget"):
+        if key in r:
+            kw[key] = r.number(key, positive=True)
     for key in ("slow_rate", "measure_threads"):
-        if key in table:
-            v = table[key]
-            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 64:
-                raise ctx.error(f"parallel.{key}", f"must be an integer from 0 to 64, got {v!r}")
-            kw[key] = int(v)
-    if "extrapolate" in table:
-        if not isinstance(table["extrapolate"], bool):
-            raise ctx.error("parallel.extrapolate", f"must be true or false, got {table['extrapolate']!r}")
-        kw["extrapolate"] = table["extrapolate"]
-    if "answer_P" in table:
-        kw["answer_P"] = _list(table, "answer_P", None, ctx, "integers")
+        if key in r:
+            kw[key] = r.integer(key, lo=0, hi=64)
+    if "extrapolate" in r:
+        kw["extrapolate"] = r.boolean("extrapolate")
+    if "answer_P" in r:
+        kw["answer_P"] = r.numbers("answer_P", integer=True, lo=1, hi=64, what="integers from 1 to 64")
     for s in kw["schemes"]:
         if s not in ("synchronous", "pipelined", "multirate"):
             raise ctx.error("parallel.schemes", f"unknown scheme {s!r}; valid: synchronous, pipelined, multirate")
