@@ -198,3 +198,58 @@ def test_default_startup_shows_the_nominal_order_on_a_step(autopilot):
     assert abs(orders["ab2"] - 2.0) <= 0.2, orders
     assert orders["ab2-zero"] < 1.5
     assert math.isfinite(orders["ab2-zero"])
+
+
+def _random_lightly_damped(seed: int, n: int):
+    """A seeded stable system of order n with lightly damped modes (damping 0.02..0.3) and a
+    faster real mode, in a random basis, and two inputs. (With a mode outside a method's
+    stability region, e.g. AB-5 at T s = -0.8, the three simulators still agree but the
+    growing parasitic mode amplifies their different roundings past 1e-12 of the peak.)"""
+    rng = np.random.default_rng(seed)
+    blocks = []
+    while sum(b.shape[0] for b in blocks) < n - 1:
+        wn, z = rng.uniform(0.5, 4.0), rng.uniform(0.02, 0.3)
+        blocks.append(np.array([[-z * wn, wn * np.sqrt(1 - z * z)], [-wn * np.sqrt(1 - z * z), -z * wn]]))
+    if sum(b.shape[0] for b in blocks) < n:
+        blocks.append(np.array([[-rng.uniform(2.0, 3.0)]]))  # fast, inside every method's stability at T
+    D = np.zeros((n, n))
+    k = 0
+    for b in blocks:
+        D[k:k + b.shape[0], k:k + b.shape[0]] = b
+        k += b.shape[0]
+    V = rng.standard_normal((n, n)) + 2 * np.eye(n)
+    return V @ D @ np.linalg.inv(V), rng.standard_normal((n, 2))
+
+
+@pytest.mark.parametrize("seed,n", [(11, 5)])
+def test_simulators_agree_on_seeded_lightly_damped_systems(seed, n):
+    """The cross-simulator check on seeded, lightly damped systems with a stiff mode and two
+    inputs: the linear DiscreteModel, the nonlinear loops on the same system written as a
+    model file, and the binary64 emulated simulation, for every registry entry and start-up."""
+    from sdpkit.nonlinear import model_from_toml, simulate
+    from sdpkit.precision import simulate_linear
+
+    A_, B_ = _random_lightly_damped(seed, n)
+    Tn, Nn = 0.04, 60
+    states = [f"x{i}" for i in range(n)]
+    eqs = "\n".join(f'{s} = "' + " + ".join(f"({float(A_[i, j])!r})*{states[j]}" for j in range(n))
+                    + f' + ({float(B_[i, 0])!r})*u1 + ({float(B_[i, 1])!r})*u2"' for i, s in enumerate(states))
+    text = (f"[model]\nstates = {states}\ninputs = ['u1', 'u2']\n[model.equations]\n{eqs}\n[model.initial]\n"
+            + "\n".join(f"{s} = 0.0" for s in states)
+            + "\n[maneuvers.step]\nt_final = 2.4\ninputs.u1 = { kind = \"step\", time = 0.0, amplitude = 1.0 }\n"
+            + "inputs.u2 = { kind = \"step\", time = 0.0, amplitude = -0.5 }\n")
+    model = model_from_toml(text, file=f"random{seed}.toml")
+    uvec = np.array([1.0, -0.5])
+    sys = sd.ss(A_, B_, np.eye(n), np.zeros((n, 2)))
+    for method in integ.names():
+        spec = LAM if method == "operator" else method
+        opts = {"coefficients": LAM} if method == "operator" else {}
+        m = sd.discretize(sys, Tn, method, **opts)
+        for su in STARTUPS:
+            lin = np.asarray(m.simulate(np.tile(uvec, (Nn + 1, 1)), startup=su).y)
+            nl = simulate(model, spec, Tn, "step", startup=su)
+            em = simulate_linear(A_, B_, uvec, Tn, Nn, method=spec, format="binary64", startup=su).x
+            scale = np.max(np.abs(lin))
+            for other, what in ((nl.X, "nonlinear"), (em, "emulated")):
+                err = np.max(np.abs(other - lin)) / scale
+                assert err <= 1e-12, (seed, method, su, what, err)

@@ -78,7 +78,7 @@ class OperatorObjective:
 
     model: object
     maneuver: Maneuver | str | None = None
-    T: float = 0.5
+    T: float | None = None  # the frame time (s): required, no default
     start: str = "rk4"
     reference: Trajectory | None = None
     _U: np.ndarray = field(default=None, repr=False)
@@ -87,7 +87,9 @@ class OperatorObjective:
         object.__setattr__(self, "start", resolve_startup(self.start))
         man = self.maneuver if isinstance(self.maneuver, Maneuver) else self.model.maneuver(self.maneuver)
         object.__setattr__(self, "maneuver", man)
-        object.__setattr__(self, "T", float(self.T))
+        from ._stepper import check_T
+
+        object.__setattr__(self, "T", check_T(self.T))
         ref = self.reference
         if ref is None:
             ref = reference_solution(self.model, man, self.T)

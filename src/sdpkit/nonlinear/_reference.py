@@ -39,7 +39,7 @@ CONVENTIONS = ("held", "continuous")
 def reference_solution(
     model,
     maneuver=None,
-    T: float = 0.5,
+    T: float | None = None,
     *,
     rtol: float = REFERENCE_RTOL,
     atol: float = REFERENCE_ATOL,
@@ -58,6 +58,9 @@ def reference_solution(
         raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
     if not atol > 0:
         raise ValueError(f"atol must be > 0, got {atol!r}")
+    from ._stepper import check_T
+
+    T = check_T(T)
     man = maneuver if isinstance(maneuver, Maneuver) else model.maneuver(maneuver)
     t, U = man.sample(T, model.inputs, model.nominal_inputs)
     P = np.ascontiguousarray(model.parameter_vector)
@@ -106,7 +109,7 @@ class ReferenceCheck:
     atol: float
 
 
-def reference_check(model, maneuver=None, T: float = 0.5, *, rtol: float = REFERENCE_RTOL,
+def reference_check(model, maneuver=None, T: float | None = None, *, rtol: float = REFERENCE_RTOL,
                     atol: float = REFERENCE_ATOL, factor: float = 10.0, solver: str = "DOP853",
                     convention: str = "held") -> ReferenceCheck:
     """Solve at ``(rtol, atol)`` and at ``(rtol, atol) / factor``; the largest change per state."""

@@ -44,7 +44,7 @@ def system_from_spec(spec: Mapping[str, Any]):
     raise ValueError("the spec needs 'linear' or 'model'")
 
 
-def mpi_simulate(comm, system, partition=None, method="ab2", T=0.01, **kw) -> tuple[np.ndarray, float]:
+def mpi_simulate(comm, system, partition=None, method="ab2", T=None, **kw) -> tuple[np.ndarray, float]:
     """Run on the ranks of ``comm``; returns ``(X, wall_s)`` on every rank."""
     from ._simulate import prepare
 

@@ -102,7 +102,7 @@ def prepare(
     system: PartitionedSystem,
     partition: Any = None,
     method: Any = "ab2",
-    T: float = 0.01,
+    T: float | None = None,
     *,
     t_final: float | None = None,
     scheme: str = "synchronous",
@@ -122,6 +122,8 @@ def prepare(
         raise ValueError(f"startup must be 'rk4' or 'repeat', got {startup!r}")
     part = as_partition(system, partition)
     P = part.P
+    if T is None:
+        raise ValueError("give the frame time T (seconds); there is no default")
     T = float(T)
     if not (T > 0 and math.isfinite(T)):
         raise ValueError(f"T must be a positive number of seconds, got {T!r}")
@@ -248,7 +250,7 @@ def simulate(
     system: PartitionedSystem,
     partition: Any = None,
     method: Any = "ab2",
-    T: float = 0.01,
+    T: float | None = None,
     *,
     t_final: float | None = None,
     scheme: str = "synchronous",
