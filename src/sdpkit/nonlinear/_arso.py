@@ -116,6 +116,20 @@ class ARSOHistory:
             object.__setattr__(self, k, a)
 
 
+class KeptRun:
+    """``lambdas`` and ``J`` of the ARSO run an outcome keeps (its ``result``)."""
+
+    result: Any
+
+    @property
+    def lambdas(self) -> np.ndarray:
+        return self.result.x
+
+    @property
+    def J(self) -> np.ndarray:
+        return self.result.J
+
+
 @dataclass(frozen=True, eq=False)
 class ARSOResult:
     """The outcome of one ARSO run."""

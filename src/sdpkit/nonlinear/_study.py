@@ -39,7 +39,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .._random import UNSET, take_rng
-from ._arso import MultiStartResult, arso_multistart, dominates
+from ._arso import KeptRun, MultiStartResult, arso_multistart, dominates
 from ._integrators import Trajectory, integrator, simulate, spectral_radius
 from ._performance import OperatorObjective, Performance, performance
 from ._reference import CONVENTIONS, reference_solution
@@ -58,7 +58,7 @@ DEFAULT_ARSO_OPTIONS: dict[str, Any] = {
 
 
 @dataclass(frozen=True, eq=False)
-class ARSOLevel:
+class ARSOLevel(KeptRun):
     """ARSO with ``terms`` coefficients on one maneuver: all runs and the one kept."""
 
     terms: int
@@ -99,13 +99,6 @@ class ARSOLevel:
         """True if the level below is better in every element (never, for a nested search)."""
         return self.below_J is not None and dominates(self.below_J, self.J)
 
-    @property
-    def lambdas(self) -> np.ndarray:
-        return self.result.x
-
-    @property
-    def J(self) -> np.ndarray:
-        return self.result.J
 
 
 @dataclass(frozen=True)

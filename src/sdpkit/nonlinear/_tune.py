@@ -21,6 +21,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .._random import UNSET, take_rng
+from ._arso import KeptRun
 
 __all__ = ["OperatorTuning", "tune_operator"]
 
@@ -28,7 +29,7 @@ Progress = Callable[[str, int], Callable[[], None]]
 
 
 @dataclass(frozen=True, eq=False)
-class OperatorTuning:
+class OperatorTuning(KeptRun):
     """The outcome of :func:`tune_operator`: ``result`` is the kept run, ``runs`` every
     run of the last level, ``levels`` the nested levels (empty for a flat search)."""
 
@@ -46,14 +47,6 @@ class OperatorTuning:
     convention: str
     startup: str
     options: Mapping[str, Any] = field(default_factory=dict)
-
-    @property
-    def lambdas(self) -> np.ndarray:
-        return self.result.x
-
-    @property
-    def J(self) -> np.ndarray:
-        return self.result.J
 
     @property
     def J_percent_of_range(self) -> np.ndarray:
