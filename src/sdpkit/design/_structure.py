@@ -123,6 +123,10 @@ def _start_poles(mapped: np.ndarray, n_free: int, n_complex: int, r: float) -> n
     return np.where(mag > r, z / np.maximum(mag, 1e-300) * (0.99 * r), z)
 
 
+#: the most zeros or poles a time-domain model may have (checked before the LP is built)
+MAX_TD_ORDER = 50
+
+
 def _structure(sys: LTISystem, T: float, zeros: Any, poles: Any, complex_poles: Any, exact_poles: Any,
                pole_radius: Any, gain_rule: bool) -> _Structure:
     """The cascade of a TD design, with the FO designer's conventions (:func:`~.fo.fo`):
@@ -137,6 +141,11 @@ def _structure(sys: LTISystem, T: float, zeros: Any, poles: Any, complex_poles: 
     npl = None if poles is None else _whole(poles, "poles (NP)")
     nz = None if zeros is None else _whole(zeros, "zeros (NZ)")
     ncp = None if complex_poles is None else _whole(complex_poles, "complex_poles (NCP)")
+    from .._validate import check_size
+
+    check_size(sys.order if npl is None else npl, MAX_TD_ORDER, "poles (NP) of the time-domain model")
+    check_size((sys.order if npl is None else npl) if nz is None else nz, MAX_TD_ORDER,
+               "zeros (NZ) of the time-domain model")
     if pole_radius is not None:
         try:
             r = float(pole_radius)

@@ -34,6 +34,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         convention: Optional[str] = typer.Option(None, "--convention", help="reference input: held (as the "
                                                  "simulation sees it, default) or continuous"),
         mean_rule: Optional[str] = typer.Option(None, "--mean-rule", help="scan (mu = lambda* - m, default) or reversed"),
+        scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run the restarts on a Dask cluster: the "
+                                                "scheduler's address (tcp://host:8786); needs pip install 'sdpkit[dask]'"),
+        serial: bool = typer.Option(False, "--serial", help="run the restarts one after the other in this process"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
     ):
         """Search the operator x(k+1) = x(k) + T sum lambda_j x'(k-j) with ARSO on a maneuver.
@@ -74,14 +77,23 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             x0 = np.array(parse_floats(start, "--start"))
             if x0.size != terms:
                 fail(f"--start has {x0.size} coefficients but --terms is {terms}")
+        import contextlib
+
+        from .._cli_workbench import executor_from_cli
+        from ..executor import executor_session
+
+        spec = executor_from_cli(scheduler, serial, None)
+        if spec is not None and workers is not None:
+            fail("give --workers or one of --scheduler and --serial, not both")
         show = not json_out and sys.stderr.isatty()
-        with _progress(show) as prog:
+        with contextlib.ExitStack() as stack, _progress(show) as prog:
+            ex = stack.enter_context(executor_session(spec)) if spec is not None else None
             tuning = tune_operator(
                 model, T if T is not None else proj["T"], terms=terms,
                 maneuver=maneuver if maneuver is not None else (proj.get("maneuvers") or (None,))[0],
                 rng=seed if seed is not None else proj.get("seed", 0), restarts=restarts, workers=workers, x0=x0,
                 nested=not flat, startup=startup or proj.get("start", "rk4"),
-                convention=convention or proj.get("convention", "held"), progress=prog, **arso_kw)
+                convention=convention or proj.get("convention", "held"), progress=prog, executor=ex, **arso_kw)
         out = tuning.to_dict()
         res, model, pct = tuning.result, tuning.model, tuning.J_percent_of_range
         man_name = tuning.maneuver

@@ -354,6 +354,7 @@ def arso_study(
     check: Sequence[str] = ("forward-difference", "ab-2", "ab-3", "delayed-tustin", "milne-reynolds", "hamming", "rk-4"),
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     mp_context: str = "spawn",
+    executor: Any = None,
     **arso_options: Any,
 ) -> ARSOStudy:
     """Run the report's ARSO study on ``model`` (see the module docs for the protocol).
@@ -368,6 +369,8 @@ def arso_study(
     frame time) defaults to ``T / 2``, the report's choice (0.5 s and 0.25 s). ``rng``: the
     seed or SeedSequence every run's generator is spawned from (``seed=`` is its
     deprecated former name).
+    ``executor``: what runs the restarts (:func:`sdpkit.executor.map_tasks`; default:
+    ``workers`` local processes); the study is the same whatever runs them.
     """
     t0 = time.perf_counter()
     seed = take_rng(rng, arso_options.pop("seed", UNSET), "arso_study")
@@ -417,12 +420,12 @@ def arso_study(
     level_seeds = iter(ss.spawn(len(terms) + len(reopt)))
     levels: dict[tuple[str, int], ARSOLevel] = {}
 
-    executor = None
+    own = executor is None
     if workers is None:
         import os
 
         workers = min(restarts, os.cpu_count() or 1)
-    if workers > 1 and restarts > 1:
+    if own and workers > 1 and restarts > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
@@ -442,7 +445,7 @@ def arso_study(
                                  options=options, classical=classical_starts)
                 levels[(m2, k)] = lev
     finally:
-        if executor is not None:
+        if own and executor is not None:
             executor.shutdown()
 
     perf: dict[tuple[str, str, float], Performance] = {}

@@ -110,6 +110,7 @@ def tune_operator(
     startup: str = "rk4",
     convention: str = "held",
     progress: Progress | None = None,
+    executor: Any = None,
     seed: Any = UNSET,
     **arso_options: Any,
 ) -> OperatorTuning:
@@ -119,7 +120,8 @@ def tune_operator(
     nested (``nested=True``) or one run from forward difference padded with zeros.
     ``rng``: the seed (``seed=`` is its deprecated former name). ``arso_options`` override
     :data:`~sdpkit.nonlinear.DEFAULT_ARSO_OPTIONS`. ``progress(description, total)``
-    returns a function called once per run (per trial for one run).
+    returns a function called once per run (per trial for one run). ``executor``: where
+    the restarts run (see :func:`~sdpkit.nonlinear.arso_multistart`).
     """
     from ._arso import ARSO, arso, arso_multistart
     from ._performance import OperatorObjective
@@ -158,7 +160,8 @@ def tune_operator(
     if nested:
         tick = progress(f"ARSO-1 .. ARSO-{terms} runs", terms * restarts) if progress else None
         levels = nested_levels(obj, range(1, terms + 1), ss=np.random.SeedSequence(rng), restarts=restarts,
-                               workers=workers or 1, progress=tick, options=options, classical=restarts > 1)
+                               workers=workers or 1, progress=tick, options=options, classical=restarts > 1,
+                               executor=executor)
         res, runs = levels[-1].result, levels[-1].search.runs
     elif restarts == 1:
         cb = None
@@ -172,7 +175,8 @@ def tune_operator(
         runs = (res,)
     else:
         tick = progress("ARSO runs", restarts) if progress else None
-        ms = arso_multistart(obj, [start] * restarts, rng=rng, workers=workers, progress=tick, **options)
+        ms = arso_multistart(obj, [start] * restarts, rng=rng, workers=workers, progress=tick, executor=executor,
+                             **options)
         res, runs = ms.best, ms.runs
     return OperatorTuning(model, man_obj.name, T, int(terms), rng, res, tuple(runs), tuple(levels), obj,
                           int(restarts), bool(nested), convention, startup, dict(options))
