@@ -43,7 +43,7 @@ from ._progress import with_progress
 from ._repr import notebook_repr
 from .errors import LimitError
 from .methods import check_period, get_method
-from .metrics import INDICES
+from .scoring import canonical_index
 from .signals import Signal, signal_from_spec
 from .systems import LTISystem
 from .table import Table, Tidy
@@ -457,10 +457,9 @@ def sweep(
     ``system``: a continuous system (SISO or MIMO) or a :class:`sdpkit.ClosedLoop`.
     ``methods``: names (``"tustin"``), :class:`MethodSpec` or dicts with options.
     ``periods``: sampling periods in seconds. ``inputs``: signals or their specs.
-    ``indices``: names from :data:`sdpkit.metrics.INDICES`. ``t_final``: horizon in s
-    (every period must fit at least twice). ``progress``: True, False, None (shown on a
-    terminal or in a notebook), a :class:`sdpkit.Progress` or a callable (see
-    :mod:`sdpkit._progress`); one unit per period. ``frame_delay``: every model's
+    ``indices``: names from :data:`sdpkit.scoring.INDICES` (aliases accepted). ``t_final``: horizon in s
+    (every period must fit at least twice). ``progress``: see
+    :mod:`sdpkit._progress` (one unit per period). ``frame_delay``: every model's
     output used that many frames late (a real-time simulator's computation delay, measured
     with the rest); ``phase_at``: a frequency of interest in rad/s whose phase error (and its
     time delay) each record's note reports (see :func:`sdpkit.delays.add_frame_delay`).
@@ -484,10 +483,7 @@ def sweep(
     labels = [s.label for s in sigs]
     if len(set(labels)) != len(labels):
         raise ValueError(f"inputs must differ, got {labels}")
-    idx = [str(i).strip().lower() for i in indices]
-    for i in idx:
-        if i not in INDICES:
-            raise ValueError(f"unknown error index {i!r}; valid indices: {', '.join(INDICES)}")
+    idx = [canonical_index(i) for i in indices]
     if not idx:
         raise ValueError("no error indices given")
     if len(set(idx)) != len(idx):

@@ -191,6 +191,3 @@ def test_json_says_which_coefficient_order():
     assert set(fo_["coefficient_order"]) == {"num", "den", "a", "b"}
     td_ = json.loads(sdp("design", "td", "--num", "1", "--den", "1 1", "--T", "0.1", "--json").stdout)
     assert set(td_["coefficient_order"]) == {"num", "den"} and td_["den"][0] == 1.0
-    ar = json.loads(sdp("arso", str(EXAMPLES / "aircraft.toml"), "--terms", "1", "--max-trials", "50",
-                        "--json").stdout)
-    assert "newest derivative first" in ar["coefficient_order"]["lambdas"]

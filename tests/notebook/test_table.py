@@ -79,9 +79,9 @@ def test_td_cross_table_and_frame():
     from sdpkit.design._td_inputs import ERROR_KEYS
 
     r = td(tf([1.0], [1.0, 1.4, 1.0]), 0.1, inputs=["step", "ramp"], combined=True)
-    x = r.cross("l2_error")
+    x = r.cross("l2")
     assert isinstance(x, Table) and x.rows == ("step", "ramp", "weighted") and x.columns == ("step", "ramp")
-    assert x.at("weighted", "ramp") == r.weighted.errors["ramp"]["l2_error"]
+    assert x.at("weighted", "ramp") == r.weighted.errors["ramp"]["l2"]
     df = r.to_pandas()
     assert len(df) == 3 * 2 * len(ERROR_KEYS) and set(df.columns) == {"design", "class", "error", "value"}
 

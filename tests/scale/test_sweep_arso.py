@@ -51,10 +51,10 @@ def test_arso_restarts_identical_whatever_runs_them(dask_client):
 
     starts = [[1.0, 0.0], [0.5, 0.5], [0.0, 1.0], [-0.5, 0.2]]
     opts = {"max_trials": 300, "n_stop": 100, "sigma0": 0.05, "criterion": "scalar", "weights": [1.0, 1.0]}
-    serial = arso_multistart(_objective, starts, seed=11, workers=1, **opts)
-    dask = arso_multistart(_objective, starts, seed=11, executor=dask_client, **opts)
+    serial = arso_multistart(_objective, starts, rng=11, workers=1, **opts)
+    dask = arso_multistart(_objective, starts, rng=11, executor=dask_client, **opts)
     with ThreadPoolExecutor(3) as pool:
-        threads = arso_multistart(_objective, starts, seed=11, executor=pool, **opts)
+        threads = arso_multistart(_objective, starts, rng=11, executor=pool, **opts)
     for other in (dask, threads):
         assert other.best_index == serial.best_index
         for a, b in zip(serial.runs, other.runs):

@@ -39,9 +39,10 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._progress import with_progress
+from .._random import UNSET, take_rng
 from .._repr import notebook_repr
 from ..table import Tidy
-from ._arso import MultiStartResult, arso_multistart, dominates
+from ._arso import KeptRun, MultiStartResult, arso_multistart, dominates
 from ._integrators import Trajectory, integrator, simulate, spectral_radius
 from ._performance import OperatorObjective, Performance, performance
 from ._reference import CONVENTIONS, reference_solution
@@ -61,7 +62,7 @@ DEFAULT_ARSO_OPTIONS: dict[str, Any] = {
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class ARSOLevel:
+class ARSOLevel(KeptRun):
     """ARSO with ``terms`` coefficients on one maneuver: all runs and the one kept."""
 
     terms: int
@@ -102,13 +103,6 @@ class ARSOLevel:
         """True if the level below is better in every element (never, for a nested search)."""
         return self.below_J is not None and dominates(self.below_J, self.J)
 
-    @property
-    def lambdas(self) -> np.ndarray:
-        return self.result.x
-
-    @property
-    def J(self) -> np.ndarray:
-        return self.result.J
 
 
 @notebook_repr
@@ -317,7 +311,7 @@ def _run_level(obj, start, start_label, prev_J, prev_label, terms, man, *, resta
     rng = np.random.default_rng(jitter_ss)
     starts, labels = _starts(start, start_label, terms, restarts, jitter, rng, options.get("bounds", (-np.inf, np.inf)),
                              classical)
-    search = arso_multistart(obj, starts, seed=run_ss, workers=workers, executor=executor,
+    search = arso_multistart(obj, starts, rng=run_ss, workers=workers, executor=executor,
                              progress=progress, **options)
     best = _choose(search.runs, prev_J, obj.weights)
     return ARSOLevel(terms, man, np.asarray(start, dtype=float), search, best, tuple(labels),
@@ -366,11 +360,11 @@ def arso_study(
     model,
     *,
     maneuvers: Sequence[str] | None = None,
-    T: float = 0.5,
-    T_compare: float = 0.25,
+    T: float,
+    T_compare: float | None = None,
     terms: Sequence[int] = (1, 2, 3),
     restarts: int = 2,
-    seed: int = 0,
+    rng: int | np.random.SeedSequence | None = None,
     workers: int | None = None,
     start: str = "rk4",
     convention: str = "held",
@@ -391,10 +385,22 @@ def arso_study(
     (the schedule itself). ``arso_options`` override :data:`DEFAULT_ARSO_OPTIONS`
     (``sigma0``, ``n_reset``, ``n_stop``, ``max_trials``, ``bounds``, ``criterion``...).
     ``progress``: see :mod:`sdpkit._progress` (True, False, None, a Progress or a callable).
+    ``T`` (the search's frame time) has no default; ``T_compare`` (the comparison methods'
+    frame time) defaults to ``T / 2``, the report's choice (0.5 s and 0.25 s). ``rng``: the
+    seed or SeedSequence every run's generator is spawned from (``seed=`` is its
+    deprecated former name).
     ``executor``: what runs the restarts (:func:`sdpkit.executor.map_tasks`; default:
     ``workers`` local processes); the study is the same whatever runs them.
     """
     t0 = time.perf_counter()
+    seed = take_rng(rng, arso_options.pop("seed", UNSET), "arso_study")
+    seed = 0 if seed is None else seed
+    if isinstance(seed, np.random.Generator):
+        raise ValueError("rng must be an int or a SeedSequence (a Generator cannot be split reproducibly)")
+    if T is None:
+        raise ValueError("give the frame time T (seconds) of the search")
+    if T_compare is None:
+        T_compare = float(T) / 2
     names = list(model.maneuvers) if maneuvers is None else list(maneuvers)
     if maneuvers is None:
         names = names[:2]
@@ -430,7 +436,7 @@ def arso_study(
     objs = {man: OperatorObjective(model, man, T, start, refs[(man, float(T))]) for man in names}
     advance()
 
-    ss = np.random.SeedSequence(seed)
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     level_seeds = iter(ss.spawn(len(terms) + len(reopt)))
     levels: dict[tuple[str, int], ARSOLevel] = {}
 

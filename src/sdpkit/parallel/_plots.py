@@ -36,8 +36,10 @@ def plot_answer(study: ParallelStudy, case: str) -> Figure:
     ax.set_yscale("log")
     ax.set_xlabel(f"frame rate reached on {study.target} (Hz)")
     ax.set_ylabel("error (largest state, mean |x - x_ref| / range)")
+    bT = next((a.baseline_T for a in study.answer if a.case == case), None)
+    at = f" at T = {bT:g} s" if bT else ""
     return finish(fig, axes, title=f"{case}: P processors at their frame rate",
-                  footnotes=["Stars: one long-word processor at 1/32 s; labels: number of processors P."])
+                  footnotes=[f"Stars: one long-word processor{at}; labels: number of processors P."])
 
 
 def plot_error_vs_rate(study: ParallelStudy, case: str, format: str) -> Figure:

@@ -254,13 +254,15 @@ def _claim_case(spec: Any, what: str) -> ClaimCase:
     )
 
 
-def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) -> np.ndarray:
+def _steps_grid(T: Any, T_min: float | None, T_max: float | None, n_T: int, t_final: float) -> np.ndarray:
     if T is not None:
         try:
             arr = np.array(sorted(float(v) for v in T))
         except (TypeError, ValueError):
             raise ValueError(f"T must be a list of steps in seconds, got {T!r}") from None
     else:
+        if T_min is None or T_max is None:
+            raise ValueError("give the steps T=[...] or the range T_min=, T_max= (seconds); there is no default")
         if not (isinstance(n_T, (int, np.integer)) and not isinstance(n_T, bool) and 2 <= n_T <= 1000):
             raise ValueError(f"n_T must be an integer from 2 to 1000, got {n_T!r}")
         if not (math.isfinite(T_min) and math.isfinite(T_max) and 0 < T_min < T_max):
@@ -307,8 +309,8 @@ def wordlength_study(
     amplitude: float = 1.0,
     t_final: float = 10.0,
     T: Sequence[float] | None = None,
-    T_min: float = 1e-4,
-    T_max: float = 0.1,
+    T_min: float | None = None,
+    T_max: float | None = None,
     n_T: int = 25,
     formats: Sequence[Any] = ("binary32", "sdp47"),
     roundings: Sequence[str] = ("nearest", "zero"),
@@ -323,7 +325,8 @@ def wordlength_study(
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
-    ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced). Every
+    ``T`` (explicit steps) or ``T_min``, ``T_max``, ``n_T`` (log-spaced); there is no
+    default range (the report's is ``T_min=1e-4, T_max=0.1``). Every
     combination of ``formats`` x ``roundings`` x ``methods`` is one configuration.
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
     or None/False. ``rng`` (an integer seed or a Generator) drives stochastic rounding
