@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from .._validate import check_size
 from ..errors import InputError
 
@@ -27,6 +28,7 @@ __all__ = ["MAX_POINTS", "OperatingPoint", "grid_points", "operating_point"]
 MAX_POINTS = 100_000
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class OperatingPoint:
     """One trimmed point of the envelope and its linearization.

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import notebook_repr
 from ..budget import MAX_HALVINGS, RTOL, STEP, parse_budget
 from ..diagnostics import HORIZON_PERIODS
 from ..errors import InputError
@@ -36,6 +37,7 @@ __all__ = ["EnvelopeStudy", "EnvelopeRecord", "WorstCase", "EnvelopeBudget", "en
            "WORDLENGTH_INDEX"]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class EnvelopeRecord:
     """One measurement at one point (``point`` is its index in ``EnvelopeStudy.points``)."""
@@ -50,6 +52,7 @@ class EnvelopeRecord:
     flag: str
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class WorstCase:
     """The largest ``index`` of ``method`` at ``T`` over the envelope, and where."""
@@ -64,6 +67,7 @@ class WorstCase:
     flag: str
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class EnvelopeBudget:
     """The largest ``T`` at which ``method`` meets the budget at every point.
@@ -83,6 +87,7 @@ class EnvelopeBudget:
     evaluations: int
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class EnvelopeStudy:
     """The result of :func:`envelope_study`."""

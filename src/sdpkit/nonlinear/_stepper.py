@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .. import integration as integ
+from .._repr import notebook_repr
 from . import _loops
 
 __all__ = ["NonlinearState", "NonlinearStepper", "check_T"]
@@ -47,6 +48,7 @@ def _frozen(a: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     return v
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class NonlinearState:
     """Where a nonlinear run stands after frame ``k`` (time ``k T``).

@@ -21,6 +21,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .._random import UNSET, take_rng
+from .._repr import notebook_repr
 from ._arso import KeptRun
 
 __all__ = ["OperatorTuning", "tune_operator"]
@@ -28,6 +29,7 @@ __all__ = ["OperatorTuning", "tune_operator"]
 Progress = Callable[[str, int], Callable[[], None]]
 
 
+@notebook_repr
 @dataclass(frozen=True, eq=False)
 class OperatorTuning(KeptRun):
     """The outcome of :func:`tune_operator`: ``result`` is the kept run, ``runs`` every

@@ -36,12 +36,14 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .._io import atomic_write_text, check_out_path, write_folder
+from .._repr import notebook_repr
 from ._tables import fmt_cell as _fmt  # noqa: F401 - the cell format, kept under its old name
 
 __all__ = ["Table", "FigureItem", "Section", "Answer", "write_report", "render_html", "to_jsonable", "csv_cell",
            "write_json"]
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Table:
     """A table: column names and rows (sequences of cells). ``export`` names a CSV file;
@@ -63,6 +65,7 @@ class Table:
                 )
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class FigureItem:
     """A matplotlib figure to embed, saved as ``<name>.png``."""
@@ -76,6 +79,7 @@ class FigureItem:
             raise ValueError(f"figure name {self.name!r} must use only letters, digits, '_', '-', '.'")
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Answer:
     """What a study asked and what it found, shown in the report's Summary at the top.
@@ -94,6 +98,7 @@ class Answer:
         object.__setattr__(self, "flagged", tuple(str(f) for f in self.flagged))
 
 
+@notebook_repr
 @dataclass(frozen=True)
 class Section:
     """One part of a report.
