@@ -172,6 +172,8 @@ def main():
             tt, name = min((tt, name) for name, tt, bad, _ in paths)
             print(f"  => no pychop path was correct on these values; sdpkit is {tt / t_sdp:.1f}x faster "
                   f"than its fastest ({name})")
+            result(f"precision.round_{label.split()[0].lower()}", tt / t_sdp,
+                   peer=f"pychop, fastest path ({name}; none was correct)", target=">= 1", unit="speed-up", n=n)
     print(f"\n2. AB-2, 3 states (eq. 2-14), {a.steps:,} steps")
     rows = simulation_bench(a.steps)
     t_nat = rows[0][1]

@@ -134,7 +134,7 @@ def test_aircraft_arso_lambdas_double_and_float(build_dir):
 
 
 # (format, method, startup, overflows): short words that overflow, saturating and wrapping
-FIXED_CASES = [(Q(7, 24), "ab2", "rk4", False), (Q(4, 11), "rk4", "rk4", True), (Q(4, 5), "hamming", "rk4", True),
+FIXED_CASES = [(Q(7, 24), "ab2", "rk4", False), (Q(4, 11), "rk4", "rk4", True), (Q(4, 11), "hamming", "rk4", True),
                (Q(7, 24), [1.9, -1.25, 0.35], "steady", False), (Q(4, 11, overflow="wrap"), "rk4", "zero", True),
                (Q(15, 16), "milne-reynolds", "euler", False)]
 
@@ -211,3 +211,5 @@ def test_rounded_export_refusals(tmp_path):
         codegen.export_c(nl, "float", T=0.01, method="trapezoid")
     with pytest.raises(ValueError, match="outside the range of Q2.9"):
         codegen.export_c(nl, Q(2, 9), T=0.01)  # g = 9.81 needs 4 integer bits
+    with pytest.raises(ValueError, match="rounds to 0 in Q4.5"):  # the cubic term's -0.01 < 2^-6
+        codegen.export_c(nl, Q(4, 5), T=0.01)

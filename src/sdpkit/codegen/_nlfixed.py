@@ -22,7 +22,8 @@ Values are two's-complement words ``k`` (value ``k * 2**-n``) of a signed
 Counts: ``n_inexact`` (results that were rounded), ``n_underflow`` (nonzero exact
 results that became 0, by rounding or by wrapping around), ``n_saturated`` / ``n_wrapped``. Constants (the model's
 numbers, parameters, the method's coefficients, the initial state) are quantized once
-at export and not counted; a constant outside the word's range is refused.
+at export and not counted; a constant outside the word's range, or a nonzero one that
+rounds to 0, is refused.
 """
 
 from __future__ import annotations
@@ -40,7 +41,11 @@ def _word(fmt: Any, v: float) -> int:
     if r.n_saturated or r.n_wrapped:
         raise ValueError(f"the constant {v!r} lies outside the range of {fmt.name} "
                          f"[{fmt.min:g}, {fmt.max:g}]; choose more integer bits")
-    return int(round(float(r.values) * 2.0 ** fmt.n))
+    w = int(round(float(r.values) * 2.0 ** fmt.n))
+    if w == 0 and float(v) != 0.0:
+        raise ValueError(f"the constant {v!r} rounds to 0 in {fmt.name} (resolution {fmt.resolution:g}); "
+                         "choose more fraction bits (or scale the model)")
+    return w
 
 
 def fixed_round(fmt: Any, v: Any) -> np.ndarray:
