@@ -28,6 +28,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._validate import check_size
+from ..errors import InputError
 from ..reference import uniform_states as step_states
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
@@ -45,6 +47,9 @@ __all__ = [
     "wordlength_study",
     "DEFAULT_CLAIM",
 ]
+
+#: the most steps (t_final / T) one simulation of the study may take, claim cases included
+MAX_STEPS = 20_000_000
 
 
 def error_measure(x: np.ndarray, x_ref: np.ndarray, ranges: np.ndarray) -> np.ndarray:
@@ -250,10 +255,33 @@ def _steps_grid(T: Any, T_min: float, T_max: float, n_T: int, t_final: float) ->
         raise ValueError("the steps T must be positive finite numbers")
     if arr[-1] > t_final:
         raise ValueError(f"the largest step {arr[-1]:g} s exceeds t_final = {t_final:g} s")
-    n_max = t_final / arr[0]
-    if n_max > 2e7:
-        raise ValueError(f"the smallest step {arr[0]:g} s needs {n_max:.3g} steps; at most 2e7 are supported")
+    check_size(t_final / arr[0], MAX_STEPS, f"the steps t_final / T of the smallest step {arr[0]:g} s")
     return arr
+
+
+def _run_all(configs, hs, run, advance, workers) -> dict:
+    """Every (configuration, step) simulation, by index: in ``workers`` threads (the
+    compiled loop releases the GIL), longest runs first."""
+    import os
+
+    tasks = [(ci, j) for j in range(hs.size) for ci in range(len(configs))]
+    nw = min(2, os.cpu_count() or 1) if workers is None else int(workers)
+    if nw < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    out: dict = {}
+    if nw == 1:
+        for ci, j in tasks:
+            out[(ci, j)] = run(*configs[ci], float(hs[j]), (ci, j))
+            advance()
+        return out
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    with ThreadPoolExecutor(max_workers=nw) as ex:
+        futs = {ex.submit(run, *configs[ci], float(hs[j]), (ci, j)): (ci, j) for ci, j in tasks}
+        for fu in as_completed(futs):
+            out[futs[fu]] = fu.result()
+            advance()
+    return out
 
 
 def wordlength_study(
@@ -275,6 +303,7 @@ def wordlength_study(
     startup: str = "rk4",
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     seed: Any = None,
+    workers: int | None = None,
 ) -> WordLengthStudy:
     """Run the word-length study (see the module docstring).
 
@@ -283,7 +312,9 @@ def wordlength_study(
     ``claim``: True for :data:`DEFAULT_CLAIM`, a mapping ``{"fast": {...}, "slow": {...}}``
     or None/False. ``rng`` (an integer seed or a Generator) drives stochastic rounding
     (each configuration and step gets its own stream, from the seed and its indices);
-    ``seed=`` is its former name (deprecated). ``progress(description, total)`` returns a callable run once per
+    ``seed=`` is its former name (deprecated). ``workers``: threads running the
+    compiled simulations side by side (default: up to 2, the CPU count; 1 runs them one
+    by one; the results do not depend on it). ``progress(description, total)`` returns a callable run once per
     simulation.
     """
     A = _matrix("A", A)
@@ -329,10 +360,16 @@ def wordlength_study(
             raise ValueError("claim must be a table with exactly 'fast' and 'slow'")
         cl_fast = _claim_case(claim["fast"], "fast")
         cl_slow = _claim_case(claim["slow"], "slow")
+        for case, what in ((cl_fast, "fast"), (cl_slow, "slow")):
+            check_size(t_final / case.T, MAX_STEPS, f"claim.{what}: the steps t_final / T")
 
     w_c = characteristic_frequency(A)
-    fine = step_states(A, B, amp, t_final / 4000, 4000)
-    ranges = fine.max(axis=0) - fine.min(axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        fine = step_states(A, B, amp, t_final / 4000, 4000)
+        ranges = fine.max(axis=0) - fine.min(axis=0)
+    if not (np.all(np.isfinite(fine)) and np.all(np.isfinite(ranges))):
+        raise InputError(f"amplitude = {amp:g}: the exact response overflows floating point over t_final = "
+                         f"{t_final:g} s; use a moderate amplitude (the errors are relative to each state's range)")
 
     configs = [(m, f, r) for m in meths for f in fmts for r in rnds]
     total = len(configs) * hs.size + (2 if cl_fast else 0)
@@ -355,17 +392,22 @@ def wordlength_study(
     curves: list[Curve] = []
     optima: list[Optimum] = []
     models: dict[tuple[str, str, str], ErrorModel] = {}
+    for T in hs:  # the references first (shared by the simulations)
+        ref(float(T), max(1, int(round(t_final / float(T)))))
+    errs = _run_all(configs, hs, run, advance, workers)
     for ci, (m, f, r) in enumerate(configs):
-        E = np.empty((hs.size, n))
-        for j, T in enumerate(hs):
-            E[j] = run(m, f, r, float(T), (ci, j))
-            advance()
+        E = np.array([errs[(ci, j)] for j in range(hs.size)])
         tot = E.mean(axis=1)
         curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
         model = error_model(m.order, w_c, u=f.unit_roundoff(r))
         models[(m.name, f.name, r)] = model
-        j = int(np.argmin(tot))
-        js = np.argmin(E, axis=0)
+        if not np.any(np.isfinite(tot)):
+            raise InputError(f"{m.name} in {f.name} ({r} rounding): no step from {hs[0]:g} to {hs[-1]:g} s gives a "
+                             "finite error (every run overflowed or diverged), so there is no optimum; use a wider "
+                             "format, a moderate amplitude or other steps")
+        tot_f = np.where(np.isfinite(tot), tot, np.inf)
+        j = int(np.argmin(tot_f))
+        js = np.argmin(np.where(np.isfinite(E), E, np.inf), axis=0)
         optima.append(
             Optimum(
                 method=m.name,
