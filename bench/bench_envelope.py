@@ -8,6 +8,9 @@ same study; the script checks that the records are identical and prints both tim
 The worker pool is started (and its workers warmed on one point each) before the timed run, as
 a long-lived pool or a Dask cluster would be. Report the machine's load with the numbers.
 """
+# run_all: quick --points 100
+# run_all: full
+
 
 from __future__ import annotations
 
@@ -55,6 +58,8 @@ def main() -> None:
     print(f"serial:            {t_serial:8.2f} s ({1e3 * t_serial / len(pts):.1f} ms/point)")
     print(f"{a.workers} local processes: {t_par:8.2f} s ({1e3 * t_par / len(pts):.1f} ms/point)")
     print(f"ratio serial / processes: {t_serial / t_par:.2f}x; results identical: {same}")
+    print(f"RESULT envelope_points_{len(pts)} serial_over_processes={t_serial / t_par:.3f} target>=1.5 "
+          f"workers={a.workers} identical={same}")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,10 @@ children, e.g. forked render processes) of each side, and old / new.
 Run: ``python3 bench/bench_report.py [--repeats 5] [--project examples/autopilot.toml]
 [--base 7d2e6ee]``. On a shared machine say what else was running next to the numbers.
 """
+# run_all: quick --repeats 1
+# run_all: full
+# run_all: timeout 3600
+
 
 from __future__ import annotations
 
