@@ -116,7 +116,7 @@ def test_aircraft_arso_lambdas_double_and_float(build_dir):
 
     nl = load_model("examples/aircraft_model.toml")
     obj = OperatorObjective(nl, "one", 0.5, start="steady")
-    run = arso(obj, [1.0, 0.0], seed=0, criterion="scalar", max_trials=300)
+    run = arso(obj, [1.0, 0.0], rng=0, criterion="scalar", max_trials=300)
     lam = [float(v) for v in run.x]
     assert lam != [1.0, 0.0]  # the search moved
     tr = nl_simulate(nl, lam, 0.5, start="steady")

@@ -117,7 +117,9 @@ def test_study_is_reproducible_with_stochastic_rounding():
     with pytest.raises(ValueError, match="T_min < T_max"):
         wordlength_study(A, B, T_min=0.1, T_max=0.01)
     with pytest.raises(ValueError, match="valid formats"):
-        wordlength_study(A, B, formats=["binary8"])
+        wordlength_study(A, B, T=[0.01], formats=["binary8"])
+    with pytest.raises(ValueError, match="no default"):
+        wordlength_study(A, B)
     with pytest.raises(ValueError, match="claim"):
         wordlength_study(A, B, T=[0.01], claim={"fast": {}})
 
