@@ -13,6 +13,9 @@ frames three ways, each checked equal bit for bit:
 
 Prints microseconds per frame and the ratios. Timings share a loaded 2-core machine.
 """
+# run_all: quick
+# run_all: full
+
 
 from __future__ import annotations
 
