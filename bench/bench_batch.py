@@ -11,6 +11,9 @@ timing is the best CPU time of a few repeats after a warm-up (BLAS on one thread
 are taken in the same process.
 Prints one ``RESULT`` line per case for bench/run_all.py.
 """
+# run_all: quick --repeat 2
+# run_all: full
+
 
 from __future__ import annotations
 

@@ -12,6 +12,10 @@ Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples) or ``--full`` (add
 200,000 samples and 20 coefficients; SLSQP there takes minutes). CPU time, best of one or
 two runs. Prints ``RESULT`` lines for bench/run_all.py.
 """
+# run_all: quick
+# run_all: full --full
+# run_all: timeout 3600
+
 
 from __future__ import annotations
 

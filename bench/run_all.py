@@ -13,7 +13,8 @@ arguments in comment lines::
     # run_all: timeout 900
 
 (none: no arguments, timeout 1800 s). Each measured ratio is one line ``RESULT {json}``
-(see bench/_result.py) on the script's standard output. The README's table lists every
+(see bench/_result.py) or ``RESULT NAME key=value ... [target<=x]`` (the first numeric
+value is the ratio) on the script's standard output. The README's table lists every
 RESULT: benchmark, peer, target, the last measured ratio and whether it met the target;
 rows of scripts not run this time (``--only``, a failure) keep their last measurement.
 """
@@ -31,6 +32,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -55,16 +57,58 @@ def short(path: Path) -> str:
     return path.stem[len("bench_"):]
 
 
+def _parse_kv(text: str) -> dict | None:
+    """``NAME key=value ... [target<=x]``: the first numeric value is the ratio, its key the peer."""
+    parts = text.split()
+    if not parts or "=" in parts[0]:
+        return None
+    rec: dict = {"benchmark": parts[0]}
+    for tok in parts[1:]:
+        m = re.fullmatch(r"target(<=|>=|<|>)([0-9.eE+-]+)", tok)
+        if m:
+            rec["target"] = f"{m.group(1)} {m.group(2)}"
+            continue
+        k, eq, v = tok.partition("=")
+        if not eq:
+            continue
+        try:
+            val: Any = float(v)
+        except ValueError:
+            val = v
+        if "ratio" not in rec and isinstance(val, float):
+            rec["ratio"], rec["peer"] = val, k
+        else:
+            rec[k] = val
+    if "ratio" not in rec:
+        return None
+    rec.setdefault("target", "informative")
+    m = re.fullmatch(r"(<=|>=|<|>) ([0-9.eE+-]+)", rec["target"])
+    if m:
+        op, t = m.group(1), float(m.group(2))
+        r = rec["ratio"]
+        rec["met"] = {"<=": r <= t, ">=": r >= t, "<": r < t, ">": r > t}[op]
+    else:
+        rec["met"] = None
+    return rec
+
+
 def parse_results(lines: list[str]) -> list[dict]:
+    """The RESULT lines: ``RESULT {json}`` (bench/_result.py) or ``RESULT NAME key=value ...``."""
     out = []
     for line in lines:
-        if line.startswith("RESULT "):
+        if not line.startswith("RESULT "):
+            continue
+        text = line[len("RESULT "):].strip()
+        rec = None
+        if text.startswith("{"):
             try:
-                rec = json.loads(line[len("RESULT "):])
+                rec = json.loads(text)
             except json.JSONDecodeError:
-                continue
-            if isinstance(rec, dict) and "benchmark" in rec:
-                out.append(rec)
+                rec = None
+        else:
+            rec = _parse_kv(text)
+        if isinstance(rec, dict) and "benchmark" in rec:
+            out.append(rec)
     return out
 
 

@@ -25,7 +25,7 @@ def test_every_script_reports_a_result_and_names_its_variants():
     assert len(scripts) >= 8
     for p in scripts:
         text = p.read_text()
-        assert "result(" in text, f"{p.name} prints no RESULT line"
+        assert "result(" in text or "RESULT " in text, f"{p.name} prints no RESULT line"
         d = ra.directives(p)
         assert "quick" in d and "full" in d, f"{p.name} has no '# run_all: quick/full' lines"
 
@@ -44,9 +44,13 @@ def test_result_line_and_target(capsys):
 def test_parse_and_render(tmp_path):
     ra = _load("run_all")
     lines = ["noise", 'RESULT {"benchmark": "a.b", "ratio": 2.0, "peer": "p|q", "target": ">= 1", "met": true}',
-             "RESULT not json", 'RESULT {"no": "benchmark"}']
+             "RESULT not json", 'RESULT {"no": "benchmark"}',
+             "RESULT batch_order4 sdpkit_over_sosfilt=1.430 target<=1.5 loop_over_batch=9.50"]
     recs = ra.parse_results(lines)
-    assert [r["benchmark"] for r in recs] == ["a.b"]
+    assert [r["benchmark"] for r in recs] == ["a.b", "batch_order4"]
+    kv = recs[1]
+    assert kv["ratio"] == 1.43 and kv["peer"] == "sdpkit_over_sosfilt" and kv["target"] == "<= 1.5" and kv["met"]
+    recs = recs[:1]
     recs[0].update(script="x", measured="today", mode="quick", load=1.0)
     md = ra.render_readme({"results": recs, "scripts": {"x": {"args": [], "rc": 0, "seconds": 1.0, "n_results": 1}}})
     assert "| `a.b` | p/q | >= 1 | 2 | yes |" in md
