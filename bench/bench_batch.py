@@ -11,6 +11,7 @@ timing is the best CPU time of a few repeats after a warm-up (BLAS on one thread
 are taken in the same process.
 Prints one ``RESULT`` line per case for bench/run_all.py.
 """
+
 # run_all: quick --repeat 2
 # run_all: full
 
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import time
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import numpy as np
 import scipy.signal as sig
@@ -80,7 +83,8 @@ def main() -> None:
         t_l = best(lambda m=m, U=U: [m.simulate(U[:, i]) for i in range(b)], max(1, args.repeat // 3))
         ns = 1e9 / (b * N)
         print(f"{order:5d} {t_b * ns:10.1f} ns {t_s * ns:11.1f} ns {t_b / t_s:6.2f} {t_l * ns:14.1f} ns {t_l / t_b:8.1f}x")
-        print(f"RESULT batch_order{order} sdpkit_over_sosfilt={t_b / t_s:.3f} target<=1.5 loop_over_batch={t_l / t_b:.2f}")
+        result(f"batch.order{order}_vs_sosfilt", t_b / t_s, peer="one batched scipy.signal.sosfilt, 1000 x 1000 samples",
+               target="<= 1.5", unit="time ratio (CPU)", loop_over_batch=t_l / t_b, ns_per_sample=t_b * ns)
     # a sweep's models: one method over 50 periods, one batched call
     G = plant(6, rng)
     Ts = np.geomspace(0.002, 0.05, 50)
@@ -93,7 +97,8 @@ def main() -> None:
     t_ml = best(lambda: [md.simulate(u) for md in models], max(1, args.repeat // 3))
     print(f"\n50 ab2 models (order 6, T = 2..50 ms) x 20,000 samples: simulate_batch {t_mb * 1e3:.1f} ms, "
           f"loop of simulate {t_ml * 1e3:.1f} ms, speed-up {t_ml / t_mb:.1f}x")
-    print(f"RESULT batch_models loop_over_batch={t_ml / t_mb:.2f}")
+    result("batch.models_vs_loop", t_ml / t_mb, peer="a Python loop of simulate over 50 ab2 models",
+           target="reported", unit="speed-up (CPU)")
 
 
 if __name__ == "__main__":

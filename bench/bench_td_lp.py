@@ -12,6 +12,7 @@ Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples) or ``--full`` (add
 200,000 samples and 20 coefficients; SLSQP there takes minutes). CPU time, best of one or
 two runs. Prints ``RESULT`` lines for bench/run_all.py.
 """
+
 # run_all: quick
 # run_all: full --full
 # run_all: timeout 3600
@@ -22,6 +23,8 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 import numpy as np
 
@@ -77,8 +80,8 @@ def main() -> None:
         ok = lp.value <= nl.value * (1 + 1e-9) + 1e4 * np.finfo(float).eps * float(np.max(np.abs(prob.r)))
         if not ok:
             print(f"   LP optimum WORSE than SLSQP's by {lp.value - nl.value:.3e}")
-        print(f"RESULT td_lp_{N}_{prob.P.shape[1]} slsqp_over_lp={t_nl / t_lp:.2f} target>=10 "
-              f"lp_value={lp.value:.6e} slsqp_value={nl.value:.6e} lp_no_worse={ok}")
+        result(f"td_lp.{N}_{prob.P.shape[1]}", t_nl / t_lp, peer=f"SLSQP on the epigraph form, {N} samples",
+               target=">= 10", unit="speed-up (CPU)", lp_value=lp.value, slsqp_value=nl.value, lp_no_worse=bool(ok))
 
 
 if __name__ == "__main__":

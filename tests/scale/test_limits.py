@@ -44,10 +44,10 @@ def test_td_samples_and_numerator_size():
 
 def test_wordlength_claim_steps_amplitude_and_no_finite_optimum():
     with pytest.raises(LimitError, match="claim.fast.*20,000,000"):
-        wordlength_study(A, B, claim={"fast": {"method": "ab2", "format": "binary32", "T": 1e-9},
-                                      "slow": {"method": "ab2", "format": "sdp47", "T": 0.01}})
+        wordlength_study(A, B, T=[0.01, 0.02], claim={"fast": {"method": "ab2", "format": "binary32", "T": 1e-9},
+                                                      "slow": {"method": "ab2", "format": "sdp47", "T": 0.01}})
     with pytest.raises(InputError, match="amplitude = 1e"):
-        wordlength_study(A, B, amplitude=1e308, claim=False)
+        wordlength_study(A, B, T=[0.01, 0.02], amplitude=1e308, claim=False)
     with pytest.raises(InputError, match="no optimum"):
         wordlength_study(A, B, amplitude=1e6, formats=["binary16"], roundings=["nearest"], methods=["euler"],
                          T_min=0.01, T_max=0.1, n_T=3, claim=False)
