@@ -82,3 +82,17 @@ def test_compile_refuses_unsafe_cache_before_importing(tmp_path, monkeypatch):
         kernels_from_source(RHS + "# unsafe-cache test\n")
     assert not [p for p in d.iterdir() if p.name != "nl_planted.py"]  # nothing written there
 
+
+
+def test_parallel_engine_refuses_unsafe_cache_before_importing(tmp_path, monkeypatch):
+    """The partitioned-simulation engine loads its generated module through the one
+    checked loader (sdpkit._jitcache) too."""
+    from sdpkit.parallel._engine import compiled
+
+    d = _fresh(tmp_path)
+    d.chmod(0o777)
+    monkeypatch.setenv("SDPKIT_CACHE_DIR", str(d))
+    monkeypatch.delenv("SDPKIT_NO_CACHE", raising=False)
+    with pytest.raises(UnsafeCacheError, match="writable by other users"):
+        compiled("def block_rhs(b, X, U, OUT):\n    pass\n# unsafe-cache test\n")
+    assert not list(d.iterdir())  # nothing written there

@@ -239,14 +239,14 @@ def _module_source(source: str, cache: bool, native: bool = False) -> str:
 def compiled(source: str, native: bool = False) -> Any:
     """The compiled module (``block_rhs`` and the ``_t_*`` loops) of a system's source.
 
-    The generated module is written to the folder of :func:`sdpkit.nonlinear._codegen.cache_dir`
-    (``$SDPKIT_CACHE_DIR``; ``SDPKIT_NO_CACHE=1`` compiles in memory) so that numba's disk
+    The generated module is written to the model cache folder (:mod:`sdpkit._jitcache`:
+    ``$SDPKIT_CACHE_DIR``; ``SDPKIT_NO_CACHE=1`` compiles in memory) so that numba's disk
     cache serves the next process; memoized per process. ``native``: the build with plain
     float64 operators (no per-operation format test), used for native-float64 runs.
     """
     import numba
 
-    from ..nonlinear._codegen import _import_file, _write_once, cache_dir
+    from .._jitcache import generated_module
     from . import _arith, _sync
 
     full = _module_source(source, cache=True, native=native)
@@ -255,20 +255,9 @@ def compiled(source: str, native: bool = False) -> Any:
     mod = _MEMO.get(key)
     if mod is not None:
         return mod
-    folder = cache_dir()
-    if folder is not None:
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            path = folder / f"par_{key}.py"
-            _write_once(path, full)
-            mod = _import_file(f"_sdpkit_par_{key}", path)
-        except OSError:
-            mod = None
-    if mod is None:
-        import types
-
-        mod = types.ModuleType(f"_sdpkit_par_{key}")
-        exec(compile(_module_source(source, cache=False, native=native), f"<sdpkit.parallel {key}>", "exec"), mod.__dict__)  # noqa: S102
+    # the one loader of generated modules: mode 0700 folder, refused if another user owns
+    # or can write it (the files are imported code), in memory when caching is off
+    mod = generated_module("par", key, full, memory_source=_module_source(source, cache=False, native=native))
     if len(_MEMO) > 32:
         _MEMO.clear()
     _MEMO[key] = mod
