@@ -21,6 +21,7 @@ def test_sdp_arso_json():
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
     assert {"lambdas", "J", "trials", "successes"} <= set(out)
+    assert "newest derivative first" in out["coefficient_order"]["lambdas"]
     assert len(out["lambdas"]) == 2 and len(out["J"]) == 6
     assert out["trials"] <= 1500 and 0 <= out["successes"] <= out["trials"]
     assert abs(sum(out["lambdas"]) - 1) < 0.05
