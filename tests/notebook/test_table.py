@@ -111,6 +111,7 @@ formats = ["binary32"]
 P = [1, 3]
 schemes = ["synchronous"]
 T = [0.03125]
+baseline_T = 0.03125
 processors = ["am9511-1977", "modern-core"]
 measure_threads = 1
 [[parallel.case]]
