@@ -98,9 +98,6 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         res, model, pct = tuning.result, tuning.model, tuning.J_percent_of_range
         man_name = tuning.maneuver
         if json_out:
-            # which coefficient is which (the --json of discretize and design say the same)
-            out["coefficient_order"] = {"lambdas": "newest derivative first: x(k+1) = x(k) + T sum_i "
-                                                   "lambdas[i] f(k - i)"}
             emit_json(out)
             return
         from rich.console import Console

@@ -95,6 +95,8 @@ class OperatorTuning(KeptRun):
                  "arso_result": lev.is_arso_result}
                 for lev in self.levels
             ],
+            # which coefficient is which (the --json of discretize and design say the same)
+            "coefficient_order": {"lambdas": "newest derivative first: x(k+1) = x(k) + T sum_i lambdas[i] f(k - i)"},
         }
 
 
