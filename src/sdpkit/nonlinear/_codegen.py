@@ -24,21 +24,18 @@ Compiled kernel sets are memoized per process by the hash of their source.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import inspect
 import math
-import os
 import sys
 import textwrap
 import types
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from . import _loops
 
-__all__ = ["Kernels", "kernels_from_source", "kernels_from_function", "cache_dir"]
+__all__ = ["Kernels", "kernels_from_source", "kernels_from_function"]
 
 _MEMO: dict[str, "Kernels"] = {}
 
@@ -53,17 +50,6 @@ class Kernels:
             setattr(self, t.__name__[1:], get(t.__name__))  # _k_rk -> k_rk
         self.jitted = jitted
         self.key = key
-
-
-def cache_dir() -> Path | None:
-    """The folder for generated model modules, or None when caching is off."""
-    if os.environ.get("SDPKIT_NO_CACHE", "").strip() not in ("", "0"):
-        return None
-    env = os.environ.get("SDPKIT_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "sdpkit"
 
 
 def _template_source() -> str:
@@ -100,22 +86,6 @@ def _module_source(rhs_src: str, cache: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_once(path: Path, text: str) -> None:
-    if path.is_file() and path.read_text(encoding="utf-8") == text:
-        return
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _import_file(name: str, path: Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def kernels_from_source(rhs_src: str, *, jit: bool = True, cache: bool = True) -> Kernels:
     """Compile ``rhs_src`` (source of ``def rhs(X_, U_, P_, OUT_): ...``) with the loops."""
     key = _hash(rhs_src, _template_source(), f"jit={jit}")
@@ -127,28 +97,17 @@ def kernels_from_source(rhs_src: str, *, jit: bool = True, cache: bool = True) -
         ker = _python_kernels(ns["rhs"], key)
         _MEMO[key] = ker
         return ker
-    folder = cache_dir() if cache else None
-    mod = None
-    if folder is not None:
-        from .._io import check_private_dir
-
-        try:
-            folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        except OSError:
-            folder = None
-    if folder is not None:
-        check_private_dir(folder, "the model cache folder", "SDPKIT_CACHE_DIR")
-        try:
-            path = folder / f"nl_{key}.py"
-            _write_once(path, _module_source(rhs_src, cache=True))
-            mod = _import_file(f"_sdpkit_nl_{key}", path)
-        except OSError:
-            mod = None
-    if mod is None:
+    if not cache:
         ns = {}
         exec(compile(_module_source(rhs_src, cache=False), f"<sdpkit model {key}>", "exec"), ns)
         ker = Kernels(ns, True, key)
     else:
+        # the one loader of generated modules (sdpkit._jitcache): a 0700 folder, refused
+        # when another user owns or can write it, in memory when caching is off
+        from .._jitcache import generated_module
+
+        mod = generated_module("nl", key, _module_source(rhs_src, cache=True),
+                               memory_source=_module_source(rhs_src, cache=False))
         ker = Kernels(mod, True, key)
     _MEMO[key] = ker
     return ker
