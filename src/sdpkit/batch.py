@@ -94,6 +94,8 @@ def _lanes_input(U: Any, model, b: int | None, what: str) -> np.ndarray:
     m = model.B.shape[1]
     shape = np.shape(U)
     lanes = b if b is not None else (shape[-1] if len(shape) >= 2 else 1)
+    if lanes < 1:
+        raise ValueError(f"{what}: a batch needs at least one lane (the last axis), got shape {shape}")
     _check_size(shape[0] if shape else 0, int(lanes), model)
     U = np.asarray(U, dtype=float)
     if U.ndim == 1:

@@ -177,5 +177,7 @@ def test_bad_batches_are_one_line_errors():
         m.simulate(np.broadcast_to(np.zeros((1, 1)), (200_000_000 // 4, 6)))
     with pytest.raises(ValueError, match="final_states"):
         m.simulate(np.ones((10, 3)), state=m.simulate(np.ones((10, 2))).final_states)
+    with pytest.raises(ValueError, match="at least one lane"):
+        m.simulate(np.ones((5, 0)))
     with pytest.raises(ValueError, match="at least one model"):
         simulate_batch([], np.ones(5))
