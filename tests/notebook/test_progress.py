@@ -191,3 +191,30 @@ def test_json_says_which_coefficient_order():
     assert set(fo_["coefficient_order"]) == {"num", "den", "a", "b"}
     td_ = json.loads(sdp("design", "td", "--num", "1", "--den", "1 1", "--T", "0.1", "--json").stdout)
     assert set(td_["coefficient_order"]) == {"num", "den"} and td_["den"][0] == 1.0
+
+
+def test_sdp_arso_progress_quiet_and_clean_json():
+    args = ["arso", str(EXAMPLES / "aircraft.toml"), "--terms", "2", "--T", "0.5", "--seed", "0", "--max-trials", "50"]
+    r = sdp(*args)
+    assert "ARSO-1 .. ARSO-2 runs: 2/2 in " in r.stderr and "Traceback" not in r.stderr
+    assert "lambdas (newest derivative first)" in r.stdout
+    assert "ARSO" not in sdp(*args, "--quiet").stderr
+    q = sdp(*args, "--json")
+    assert "ARSO" not in q.stderr
+    d = json.loads(q.stdout)
+    assert d["coefficient_order"]["lambdas"].startswith("newest derivative first")
+    assert len(d["lambdas"]) == 2
+
+
+def test_tune_operator_takes_progress():
+    from sdpkit.nonlinear import tune_operator
+    from sdpkit.nonlinear._modelfile import load_model
+
+    buf = io.StringIO()
+    tune_operator(load_model(EXAMPLES / "aircraft.toml"), 0.5, terms=1, rng=0, max_trials=20,
+                  progress=Progress("plain", stream=buf))
+    assert buf.getvalue().startswith("ARSO-1 .. ARSO-1 runs: 1/1 in "), buf.getvalue()
+    silent = io.StringIO()
+    with progress_scope(Progress("plain", stream=silent)):
+        tune_operator(load_model(EXAMPLES / "aircraft.toml"), 0.5, terms=1, rng=0, max_trials=20, progress=False)
+    assert silent.getvalue() == ""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -37,7 +36,8 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run the restarts on a Dask cluster: the "
                                                 "scheduler's address (tcp://host:8786); needs pip install 'sdpkit[dask]'"),
         serial: bool = typer.Option(False, "--serial", help="run the restarts one after the other in this process"),
-        json_out: bool = typer.Option(False, "--json", help="print JSON"),
+        json_out: bool = typer.Option(False, "--json", help="print JSON (no progress)"),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display"),
     ):
         """Search the operator x(k+1) = x(k) + T sum lambda_j x'(k-j) with ARSO on a maneuver.
 
@@ -79,14 +79,14 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                 fail(f"--start has {x0.size} coefficients but --terms is {terms}")
         import contextlib
 
-        from .._cli_workbench import executor_from_cli
+        from .._cli_workbench import executor_from_cli, show_progress
+        from .._progress import progress_scope
         from ..executor import executor_session
 
         spec = executor_from_cli(scheduler, serial, None)
         if spec is not None and workers is not None:
             fail("give --workers or one of --scheduler and --serial, not both")
-        show = not json_out and sys.stderr.isatty()
-        with contextlib.ExitStack() as stack, _progress(show) as prog:
+        with contextlib.ExitStack() as stack, progress_scope(show_progress(json_out, quiet)) as prog:
             ex = stack.enter_context(executor_session(spec)) if spec is not None else None
             tuning = tune_operator(
                 model, T if T is not None else proj["T"], terms=terms,
@@ -117,31 +117,3 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         for lev in out["levels"][:-1]:
             con.print(f"  below: {lev['label']}: " + ", ".join(f"{v:.6g}" for v in lev["lambdas"]))
 
-
-class _progress:
-    """A rich progress bar on stderr (when ``show``) as a ``progress(description, total)``."""
-
-    def __init__(self, show: bool):
-        self.show = show
-        self.prog = None
-
-    def __enter__(self):
-        if not self.show:
-            return None
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-        self.prog = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                             console=Console(stderr=True), transient=True)
-        self.prog.__enter__()
-
-        def make(description: str, total: int):
-            task = self.prog.add_task(description, total=total)
-            return lambda: self.prog.advance(task)
-
-        return make
-
-    def __exit__(self, *exc):
-        if self.prog is not None:
-            self.prog.__exit__(*exc)
-        return False

@@ -16,17 +16,16 @@ element than the (k-1)-term one), one run (``nested=False`` or a given ``x0``) a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._progress import with_progress
 from .._random import UNSET, take_rng
 from .._repr import notebook_repr
 from ._arso import KeptRun
 
 __all__ = ["OperatorTuning", "tune_operator"]
-
-Progress = Callable[[str, int], Callable[[], None]]
 
 
 @notebook_repr
@@ -100,6 +99,7 @@ class OperatorTuning(KeptRun):
         }
 
 
+@with_progress
 def tune_operator(
     model: Any,
     T: float,
@@ -113,7 +113,7 @@ def tune_operator(
     nested: bool = True,
     startup: str = "rk4",
     convention: str = "held",
-    progress: Progress | None = None,
+    progress: Any = None,
     executor: Any = None,
     seed: Any = UNSET,
     **arso_options: Any,
@@ -123,8 +123,8 @@ def tune_operator(
     ``x0``: the starting coefficients (then one flat search); without it the search is
     nested (``nested=True``) or one run from forward difference padded with zeros.
     ``rng``: the seed (``seed=`` is its deprecated former name). ``arso_options`` override
-    :data:`~sdpkit.nonlinear.DEFAULT_ARSO_OPTIONS`. ``progress(description, total)``
-    returns a function called once per run (per trial for one run). ``executor``: where
+    :data:`~sdpkit.nonlinear.DEFAULT_ARSO_OPTIONS`. ``progress``: see
+    :mod:`sdpkit._progress` (a stage counting the runs, or the trials of a single run). ``executor``: where
     the restarts run (see :func:`~sdpkit.nonlinear.arso_multistart`).
     """
     from ._arso import ARSO, arso, arso_multistart
