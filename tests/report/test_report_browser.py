@@ -45,6 +45,14 @@ def _check_page(browser, folder: Path) -> None:
         clipped = page.evaluate("Array.from(document.querySelectorAll('.tw,figure,.plt')).filter("
                                 "e => e.scrollWidth > e.clientWidth + 1).length")
         assert clipped == 0
+        # no annotation (the footnotes under the axes) over an axis title
+        over = page.evaluate("""Array.from(document.querySelectorAll('div.plt')).filter(d => {
+            const boxes = s => Array.from(d.querySelectorAll(s)).map(e => e.getBoundingClientRect())
+                .filter(r => r.width > 0 && r.height > 0);
+            const t = boxes('text[class*="xtitle"], text[class*="ytitle"]'), a = boxes('g.annotation');
+            return a.some(r => t.some(q => r.left < q.right && q.left < r.right && r.top < q.bottom && q.top < r.bottom));
+        }).map(d => d.getAttribute('data-name'))""")
+        assert over == []
         page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
         assert page.evaluate("document.documentElement.scrollWidth") <= 1280
         assert page.evaluate("Array.from(document.querySelectorAll('.tw')).filter("

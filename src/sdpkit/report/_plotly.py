@@ -429,11 +429,11 @@ def figure_spec(fig: Any, width: int = 960) -> dict[str, Any]:
     _proxy_labels(fig, data, groups, group_axes, shown)
     sup = {id(getattr(fig, a, None)) for a in ("_suptitle", "_supxlabel", "_supylabel")}
     notes = [t.get_text() for t in fig.texts if id(t) not in sup and t.get_visible() and t.get_text().strip()]
-    if notes:  # footnotes under the axes (figure-level text)
-        layout["margin"]["b"] = 60 + 16 * sum(n.count("\n") + 1 for n in notes)
+    if notes:  # footnotes under the axes (figure-level text), clear of the x-axis title
+        layout["margin"]["b"] = 72 + 16 * sum(n.count("\n") + 1 for n in notes)
         layout["annotations"].append({"text": "<br>".join(_tex(n).replace("\n", "<br>") for n in notes),
                                       "showarrow": False, "xref": "paper", "yref": "paper", "x": 0, "y": 0,
-                                      "xanchor": "left", "yanchor": "top", "yshift": -44, "align": "left",
+                                      "xanchor": "left", "yanchor": "top", "yshift": -56, "align": "left",
                                       "font": {"size": 10, "color": "#555"}})
     for tr in data:
         tr.pop("_ax", None)
@@ -452,12 +452,19 @@ def spec_json(spec: dict[str, Any]) -> str:
 
 
 def _js_path() -> str | None:
+    """plotly.js inside the installed plotly package, found without importing plotly (its
+    import costs a third of a second and nothing of it is used)."""
+    from importlib.util import find_spec
+
     try:
-        import plotly
-    except ImportError:
+        spec = find_spec("plotly")
+    except (ImportError, ValueError):
         return None
-    p = os.path.join(os.path.dirname(plotly.__file__), "package_data", "plotly.min.js")
-    return p if os.path.isfile(p) else None
+    for root in (spec.submodule_search_locations or []) if spec is not None else []:
+        p = os.path.join(root, "package_data", "plotly.min.js")
+        if os.path.isfile(p):
+            return p
+    return None
 
 
 def plotly_missing() -> str | None:
