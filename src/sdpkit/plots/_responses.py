@@ -45,33 +45,49 @@ def plot_responses(reference: Response, responses: Sequence[DiscreteResponse], t
     styles = StyleMap(r.method for r in responses)
     Ts = {r.T for r in responses}
     one_T = len(Ts) == 1
-    left, kept_err = [], []
-    for r in responses:
-        lab = r.method if one_T else f"{r.method} (T = {r.T:g} s)"
-        y = _y(r)
-        why = trace_problem(y, ry, diverged=r.diverged, stable=r.method not in set(unstable))
-        if why:
-            left.append((lab, why))
-            continue
+    left: list[tuple[str, str]] = []
+    kept_err = []
+    for r, lab, y, t in _drawable(responses, ry, lambda r: r.method if one_T else f"{r.method} (T = {r.T:g} s)",
+                                  lambda r: r.method, unstable, left):
         st = styles[r.method]
-        t = np.asarray(r.t, float)
         ax.plot(t, y, ms=_ms(len(t)), lw=0.8, label=lab, **st.kw())
         e = y - _ref_at(reference, t)
         ax2.plot(t, e, ms=_ms(len(t)) * 0.8, lw=0.7, **st.kw())
         kept_err.append(e)
-    ax.set_ylim(*(fit_limits(ry, pad=0.12) or (-1, 1)))
-    if kept_err:
-        lim = fit_limits(np.concatenate(kept_err), pad=0.08)
-        if lim is not None:
-            ax2.set_ylim(*lim)
-    ax2.axhline(0.0, color="0.5", lw=0.6, zorder=1)
-    ax.set_ylabel("output")
-    ax2.set_ylabel("model - exact")
-    ax2.set_xlabel("t (s)")
+    _two_panels(ax, ax2, ry, kept_err, "model - exact")
     T_txt = f" at T = {next(iter(Ts)):g} s" if one_T else ""
     notes = [left_out_note(left, "models")] if left else []
     fig.sdp_left_out = tuple(left)
     return finish(fig, axes, title=title or f"responses to {reference.label}{T_txt}", footnotes=notes)
+
+
+def _drawable(responses, ry, label, key, unstable, left: list):
+    """``(response, label, y, t)`` of each trace that may be drawn as numbers; the others
+    (unstable: ``key(r)`` in ``unstable``, diverged, or growing out of the exact response's
+    range) are appended to ``left`` as ``(label, reason)``."""
+    bad = set(unstable)
+    for r in responses:
+        lab = label(r)
+        y = _y(r)
+        why = trace_problem(y, ry, diverged=r.diverged, stable=key(r) not in bad)
+        if why:
+            left.append((lab, why))
+            continue
+        yield r, lab, y, np.asarray(r.t, float)
+
+
+def _two_panels(ax, ax2, ry, errs, err_label: str) -> None:
+    """The output panel fitted to the exact response, the error panel to the errors drawn
+    (with a zero line), and both panels' labels."""
+    ax.set_ylim(*(fit_limits(ry, pad=0.12) or (-1, 1)))
+    if errs:
+        lim = fit_limits(np.concatenate(errs), pad=0.08)
+        if lim is not None:
+            ax2.set_ylim(*lim)
+    ax2.axhline(0.0, color="0.5", lw=0.6, zorder=1)
+    ax.set_ylabel("output")
+    ax2.set_ylabel(err_label)
+    ax2.set_xlabel("t (s)")
 
 
 def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteResponse], title: str = "",
@@ -85,32 +101,19 @@ def plot_periods(references: Sequence[Response], responses: Sequence[DiscreteRes
     ry = _y(fine)
     ax.plot(fine.t, ry, label="exact", **EXACT)
     styles = StyleMap(sorted({r.T for r in responses}))
-    left, errs = [], []
+    left: list[tuple[str, str]] = []
+    errs = []
     handles = [Line2D([], [], label="exact", **EXACT)]
-    for r in sorted(responses, key=lambda r: r.T):
-        lab = f"T = {r.T:g} s"
-        y = _y(r)
-        why = trace_problem(y, ry, diverged=r.diverged, stable=r.T not in set(unstable))
-        if why:
-            left.append((lab, why))
-            continue
+    for r, lab, y, t in _drawable(sorted(responses, key=lambda r: r.T), ry, lambda r: f"T = {r.T:g} s",
+                                  lambda r: r.T, unstable, left):
         st = styles[r.T]
-        t = np.asarray(r.t, float)
         ax.step(t, y, where="post", lw=0.9, color=st.color, ls=st.linestyle)
         ax.plot(t, y, ls="none", marker=st.marker, ms=_ms(len(t)), color=st.color)
         handles.append(Line2D([], [], lw=0.9, ms=4, label=lab, **st.kw()))
         e = y - _ref_at(fine, t)
         ax2.plot(t, e, lw=0.8, ms=_ms(len(t)), **st.kw())
         errs.append(e)
-    ax.set_ylim(*(fit_limits(ry, pad=0.12) or (-1, 1)))
-    if errs:
-        lim = fit_limits(np.concatenate(errs), pad=0.08)
-        if lim is not None:
-            ax2.set_ylim(*lim)
-    ax2.axhline(0.0, color="0.5", lw=0.6, zorder=1)
-    ax.set_ylabel("output")
-    ax2.set_ylabel("error at the samples")
-    ax2.set_xlabel("t (s)")
+    _two_panels(ax, ax2, ry, errs, "error at the samples")
     notes = ["Top: each model's output held between its samples (markers at the samples)."]
     if left:
         notes.append(left_out_note(left, "runs"))
