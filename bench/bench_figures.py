@@ -49,7 +49,7 @@ if new:
     fs.finish = finish
 from sdpkit.project import project_sections
 title, secs = project_sections(sys.argv[1])
-figs = {f.name: f.figure for s in secs for f in s.figures}
+figs = {f.name: f.build() for s in secs for f in s.figures}
 t = time.process_time()
 if new:
     from sdpkit._figrender import render_pngs

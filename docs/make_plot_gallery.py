@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
     for ex in wanted:
         t0 = time.perf_counter()
         _, sections = project_sections(ROOT / "examples" / f"{ex}.toml")
-        figs = {f.name: f.figure for s in sections for f in s.figures}
+        figs = {f.name: f.build() for s in sections for f in s.figures}
         names = GALLERY[ex]
         missing = [n for n in names if n not in figs]
         if missing:

@@ -1,24 +1,31 @@
 """PNG rendering of figures: one Agg pass each, optionally over forked processes.
 
-:func:`render_pngs` turns ``name -> Figure`` into ``name -> PNG bytes``. Each figure is
-drawn once (no ``bbox_inches="tight"``, which draws twice; figures from
-:func:`sdpkit._figstyle.finish` are already laid out). With ``jobs > 1`` on a platform that
-forks, the figures are split over forked worker processes (the figures are inherited by the
-fork, never pickled; each worker opens its own fonts); each worker returns its PNG bytes. The PNGs carry no time stamp or
+:func:`render_figures` turns ``name -> Figure`` (or ``name -> builder``, a zero-argument
+callable returning the Figure) into ``name -> (PNG bytes, extra)``; :func:`render_pngs`
+keeps the bytes only. Each figure is drawn once (no ``bbox_inches="tight"``, which draws
+twice; figures from :func:`sdpkit._figstyle.finish` are already laid out). With ``jobs > 1``
+on a platform that forks, worker processes are forked and every process (this one too)
+takes the next figure from a shared counter until none is left, so a slow figure does not
+hold up a fixed share. A builder runs in the process that renders its figure: figure
+construction and layout are parallel too, and nothing is pickled but the results (each
+worker opens its own fonts). ``extract(name, figure)``, run there after the PNG, returns
+what else the caller needs of a figure (an interactive spec, a caption); warnings raised
+while building are recorded there and raised again here. The PNGs carry no time stamp or
 software tag that varies, so serial and parallel rendering give byte-identical files.
 
 ``jobs``: None reads ``SDPKIT_RENDER_JOBS`` (default 1: serial); 0 means one per CPU.
-A figure that fails to render raises (naming it) and no PNG of the batch is returned, so a
-caller that writes files writes nothing.
+A figure that fails to build or render raises (naming it) and no PNG of the batch is
+returned, so a caller that writes files writes nothing.
 """
 
 from __future__ import annotations
 
 import io
 import os
-from typing import Any, Mapping
+import warnings
+from typing import Any, Callable, Mapping
 
-__all__ = ["render_png", "render_pngs", "render_jobs", "DPI"]
+__all__ = ["render_png", "render_pngs", "render_figures", "render_jobs", "build_figure", "DPI"]
 
 #: resolution of the PNGs of figures not laid out by sdpkit._figstyle (its own DPI is the same)
 DPI = 110
@@ -67,14 +74,47 @@ def render_png(fig: Any, dpi: float | None = None) -> bytes:
     return buf.getvalue()
 
 
-def _render_many(figs: list[tuple[str, Any]], dpi: float | None) -> dict[str, bytes]:
-    out = {}
-    for name, f in figs:
-        try:
-            out[name] = render_png(f, dpi)
-        except Exception as exc:
-            raise RuntimeError(f"figure {name!r} failed to render: {type(exc).__name__}: {exc}") from exc
-    return out
+def build_figure(obj: Any) -> Any:
+    """The figure itself, or what a builder (a zero-argument callable) returns."""
+    if hasattr(obj, "savefig") or not callable(obj):
+        return obj
+    fig = obj()
+    if not hasattr(fig, "savefig"):
+        raise TypeError(f"a figure builder returned {type(fig).__name__}, not a matplotlib Figure")
+    return fig
+
+
+Extract = Callable[[str, Any], Any]
+Result = tuple[bytes, Any]
+
+
+def _render_one(name: str, obj: Any, dpi: float | None, extract: Extract | None) -> tuple[Result, list]:
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            fig = build_figure(obj)
+            png = render_png(fig, dpi)
+            extra = extract(name, fig) if extract is not None else None
+    except Exception as exc:
+        raise RuntimeError(f"figure {name!r} failed to render: {type(exc).__name__}: {exc}") from exc
+    return (png, extra), [(w.category, str(w.message)) for w in caught]
+
+
+def _render_many(figs: list[tuple[str, Any]], dpi: float | None, extract: Extract | None = None,
+                 take: Callable[[], int] | None = None) -> tuple[dict[str, Result], list]:
+    """Render ``figs`` in order, or (``take``) the items whose indices ``take()`` hands out
+    until it returns -1."""
+    out: dict[str, Result] = {}
+    caught: list = []
+    k = -1
+    while True:
+        k = take() if take is not None else k + 1
+        if k < 0 or k >= len(figs):
+            break
+        name, obj = figs[k]
+        out[name], w = _render_one(name, obj, dpi, extract)
+        caught += w
+    return out, caught
 
 
 def _fresh_fonts() -> None:  # pragma: no cover - in the child
@@ -91,53 +131,83 @@ def _fresh_fonts() -> None:  # pragma: no cover - in the child
         cached.cache_clear()
 
 
-def _worker(chunk: list[tuple[str, Any]], dpi: float | None, fd: int) -> None:  # pragma: no cover - in the child
+def _worker(figs: list[tuple[str, Any]], dpi: float | None, extract: Extract | None, take: Callable[[], int],
+            fd: int) -> None:  # pragma: no cover - in the child
     import pickle
 
     _fresh_fonts()
 
     try:
-        res: Any = ("ok", _render_many(chunk, dpi))
+        res: Any = ("ok", _render_many(figs, dpi, extract, take))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
         res = ("error", str(exc))
-    data = pickle.dumps(res, protocol=pickle.HIGHEST_PROTOCOL)
+    try:
+        data = pickle.dumps(res, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:  # noqa: BLE001 - an extract that returned something unpicklable
+        data = pickle.dumps(("error", f"a render result could not be sent back: {exc}"))
     with os.fdopen(fd, "wb") as f:
         f.write(data)
 
 
+def _counter(n: int) -> Callable[[], int]:
+    """A ``take()`` shared by forked processes: 0, 1, ..., n - 1 once each, then -1."""
+    from multiprocessing import Value
+
+    v = Value("l", 0)
+
+    def take() -> int:
+        with v.get_lock():
+            k = int(v.value)
+            if k >= n:
+                return -1
+            v.value = k + 1
+            return k
+
+    return take
+
+
 def render_pngs(figures: Mapping[str, Any], jobs: int | None = None, dpi: float | None = None) -> dict[str, bytes]:
-    """Render ``name -> Figure`` to ``name -> PNG bytes`` (in the order given; ``dpi`` as
-    in :func:`render_png`), over
-    ``jobs`` forked processes (see the module text). Raises ``RuntimeError`` naming the
-    first figure that fails; nothing is returned then."""
+    """Render ``name -> Figure`` (or builder) to ``name -> PNG bytes``; see
+    :func:`render_figures`."""
+    return {k: v[0] for k, v in render_figures(figures, jobs=jobs, dpi=dpi).items()}
+
+
+def render_figures(figures: Mapping[str, Any], jobs: int | None = None, dpi: float | None = None,
+                   extract: Extract | None = None) -> dict[str, Result]:
+    """Build (a builder is called) and render ``name -> Figure or builder`` to ``name ->
+    (PNG bytes, extract(name, figure) or None)``, in the order given (``dpi`` as in
+    :func:`render_png`), over ``jobs`` processes (see the module text). Raises
+    ``RuntimeError`` naming the first figure that fails; nothing is returned then."""
     items = list(figures.items())
     n = min(render_jobs(jobs), len(items))
     if n <= 1 or len(items) < _MIN_PARALLEL or not hasattr(os, "fork"):
-        return _render_many(items, dpi)
+        serial, said = _render_many(items, dpi, extract)
+        _warn_again(said)
+        return serial
     import pickle
 
-    # balance by a cost estimate: number of artists' data points is unknown cheaply, so
-    # deal round-robin over the list (figures of one kind tend to sit together)
-    chunks = [items[k::n] for k in range(n)]
+    take = _counter(len(items))
     procs = []
-    for chunk in chunks[1:]:
+    for _ in range(n - 1):
         rfd, wfd = os.pipe()
         pid = os.fork()
         if pid == 0:  # pragma: no cover - child
             code = 0
             try:
                 os.close(rfd)
-                _worker(chunk, dpi, wfd)
+                _worker(items, dpi, extract, take, wfd)
             except BaseException:  # noqa: BLE001
                 code = 1
             finally:
                 os._exit(code)
         os.close(wfd)
         procs.append((pid, rfd))
-    results: dict[str, bytes] = {}
+    results: dict[str, Result] = {}
+    caught: list = []
     error: str | None = None
     try:
-        results.update(_render_many(chunks[0], dpi))
+        mine, caught = _render_many(items, dpi, extract, take)
+        results.update(mine)
     except RuntimeError as exc:
         error = str(exc)
     for pid, rfd in procs:
@@ -153,7 +223,18 @@ def render_pngs(figures: Mapping[str, Any], jobs: int | None = None, dpi: float 
         if status != "ok":
             error = payload
         else:
-            results.update(payload)
+            results.update(payload[0])
+            caught += payload[1]
     if error is not None:
         raise RuntimeError(error)
+    _warn_again(caught)
     return {name: results[name] for name, _ in items}
+
+
+def _warn_again(caught: list) -> None:
+    """Raise the warnings recorded while building the figures here, once each."""
+    seen = set()
+    for cat, msg in caught:
+        if (cat, msg) not in seen:
+            seen.add((cat, msg))
+            warnings.warn(msg, cat if isinstance(cat, type) and issubclass(cat, Warning) else UserWarning, stacklevel=3)

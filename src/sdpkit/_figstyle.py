@@ -19,6 +19,7 @@ A figure from :func:`finish` saves in one rendering pass: ``savefig`` without
 
 from __future__ import annotations
 
+import re
 import textwrap
 from dataclasses import dataclass
 from typing import Any, Hashable, Iterable, Sequence
@@ -159,6 +160,51 @@ def _wrap(lines: Sequence[str], width_in: float) -> str:
     return "\n".join(out)
 
 
+_SUPERSCRIPT = str.maketrans("0123456789-+", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b\u207a")
+_LOG_FORMATTER: Any = None
+
+
+def plain_math(s: str) -> str:
+    """A log-axis tick label without mathtext: ``$\\mathdefault{2\\times10^{-3}}$`` ->
+    ``2\u00d710\u207b\u00b3`` (unicode superscripts, which DejaVu Sans has). Anything else
+    (a label this cannot write plainly) is returned unchanged."""
+    if len(s) < 2 or not (s.startswith("$") and s.endswith("$")):
+        return s
+    body = s[1:-1]
+    m = re.fullmatch(r"\\mathdefault\{(.*)\}", body)
+    if m:
+        body = m.group(1)
+    body = body.replace(r"\times", "\u00d7")
+    body = re.sub(r"\^\{([0-9+-]*)\}", lambda g: g.group(1).translate(_SUPERSCRIPT), body)
+    if any(c in body for c in "\\{}^_$"):
+        return s
+    return body.replace("-", "\u2212")
+
+
+def _plain_log_ticks(fig: Any) -> None:
+    """Log axes' tick labels as plain text: matplotlib writes them as mathtext, whose parser
+    costs more than the rest of the figure's text together (and holds fonts of its own)."""
+    global _LOG_FORMATTER
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    if _LOG_FORMATTER is None:
+        class PlainLogFormatter(LogFormatterSciNotation):
+            def __call__(self, x: float, pos: Any = None) -> str:
+                return plain_math(super().__call__(x, pos))
+
+        _LOG_FORMATTER = PlainLogFormatter
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() != "log":
+                continue
+            for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
+                             (axis.get_minor_formatter, axis.set_minor_formatter)):
+                f = get()
+                if type(f) is LogFormatterSciNotation:  # the default, not one a caller chose
+                    put(_LOG_FORMATTER(base=getattr(f, "_base", 10.0), labelOnlyBase=f.labelOnlyBase,
+                                       minor_thresholds=f.minor_thresholds, linthresh=getattr(f, "_linthresh", None)))
+
+
 def finish(fig: Any, axes: Any, *, title: str = "", legend: bool = True, handles: Sequence[Any] | None = None,
            labels: Sequence[str] | None = None, footnotes: Sequence[str] = (), legend_title: str | None = None) -> Any:
     """Lay out a figure from :func:`new_figure`: measure the decorations once, place the
@@ -168,6 +214,7 @@ def finish(fig: Any, axes: Any, *, title: str = "", legend: bool = True, handles
     lay = fig._sdp_layout
     rows, cols = lay["rows"], lay["cols"]
     axs = np.asarray(axes, dtype=object).reshape(rows, cols)
+    _plain_log_ticks(fig)
     r = fig.canvas.get_renderer()
     scale = fig.dpi
     for ax in axs.ravel():

@@ -33,6 +33,7 @@ import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -330,7 +331,7 @@ def _sweep_section(res, ref_method, plots, recommendation=None) -> Section:
     for ch in res.channels:
         for inp in res.input_labels:
             where = f", {ch}" if ch else ""
-            figs.append(FigureItem(f"error_vs_T_{k}", plots.plot_error_vs_period(res, inp, res.indices[0], ch),
+            figs.append(FigureItem(f"error_vs_T_{k}", partial(plots.plot_error_vs_period, res, inp, res.indices[0], ch),
                                    f"{res.indices[0].upper()} against sampling period, input {inp}{where}; the y-axis "
                                    "spans the decades that carry information (exact and round-off points on its bottom edge)"))
             k += 1
@@ -352,9 +353,9 @@ def _frequency_section(system, pairs, T, w0, suffix, plots, n, rows_T=(), res=No
     tab = Table(("method", "|H - Hd| / |H|", "phase error (deg)", "phase delay (s)"), rows,
                 caption=f"at the frequency of interest w = {w0:g} rad/s, T = {T:g} s (phase delay = -phase error / w; "
                         "positive: the model lags)")
-    fig = FigureItem(f"frequency_error_{n}", plots.plot_frequency_errors(system, [m for _, m in pairs], [lab for lab, _ in pairs],
-                                                                         title=f"frequency-domain error at T = {T:g} s{suffix}",
-                                                                         w_mark=w0),
+    fig = FigureItem(f"frequency_error_{n}", partial(plots.plot_frequency_errors, system, [m for _, m in pairs],
+                                                     [lab for lab, _ in pairs],
+                                                     title=f"frequency-domain error at T = {T:g} s{suffix}", w_mark=w0),
                      f"|H(jw) - Hd(e^(jwT))| / |H(jw)| and phase error up to Nyquist; dashed: w = {w0:g} rad/s")
     tables = [tab]
     if rows_T and res is not None:
@@ -395,45 +396,60 @@ def _left_out_caption(fig) -> str:
     return ("; left out (not plotted as numbers): " + ", ".join(f"{lab} ({why})" for lab, why in left)) if left else ""
 
 
-def _responses_section(res, ch, chs, pairs, T_resp, ref_method, plots, suffix, full: bool = True) -> Section:
+def _caption(text: str):
+    """A caption that names what the figure left out (read off the built figure)."""
+    return lambda fig: text + _left_out_caption(fig)
+
+
+def _responses_figure(res, chs, pairs, s, T_resp, ref_method, plots, suffix):
+    from .reference import Response, time_grid
+
+    exact = chs.system is not None
+    y = res._plan.reference(chs, s, T_resp, res.t_final, ref_method if exact else "exact")
+    t = time_grid(T_resp, res.t_final)
+    ref = Response(t, y, s(t), s.label, ref_method if exact else "exact hybrid")
+    resp = [replace(m.simulate(s, res.t_final), method=label) for label, m in pairs]
+    return plots.plot_responses(ref, resp, f"responses to {s.label} at T = {T_resp:g} s{suffix}",
+                                unstable=[lab for lab, m in pairs if not m.stable])
+
+
+def _periods_figure(res, chs, ref_method, plots, suffix):
     plan = res._plan
+    first = res.methods[0]
+    s0 = res.inputs[0]
+    per = list(res.periods)[-4:]
+    refs = [reference(chs.system, s0, T=min(per) / 4, t_final=res.t_final, method=ref_method)]
+    resp, bad_T = [], []
+    for T in per:
+        try:
+            md = plan.model(first, T, chs)
+        except ValueError:
+            continue
+        resp.append(md.simulate(s0, res.t_final))
+        if not md.stable:
+            bad_T.append(T)
+    return plots.plot_periods(refs, resp, f"{first.label} at several periods, input {s0.label}{suffix}", unstable=bad_T)
+
+
+def _responses_section(res, ch, chs, pairs, T_resp, ref_method, plots, suffix, full: bool = True) -> Section:
+    """The response figures, built when the report renders them (in parallel, see
+    :func:`sdpkit._figrender.render_figures`)."""
     figs = []
     tag = "_" + ch.replace("->", "_") if ch else ""
     for i, s in enumerate(res.inputs):
-        y = plan.reference(chs, s, T_resp, res.t_final, ref_method if chs.system is not None else "exact")
-        from .reference import Response, time_grid
-
-        ref = Response(time_grid(T_resp, res.t_final), y, s(time_grid(T_resp, res.t_final)), s.label,
-                       ref_method if chs.system is not None else "exact hybrid")
-        resp = [replace(m.simulate(s, res.t_final), method=label) for label, m in pairs]
-        fg = plots.plot_responses(ref, resp, f"responses to {s.label} at T = {T_resp:g} s{suffix}",
-                                  unstable=[lab for lab, m in pairs if not m.stable])
-        figs.append(FigureItem(f"responses_{tag}{i}", fg,
-                               f"responses to {s.label} at T = {T_resp:g} s against the exact response{suffix}"
-                               + _left_out_caption(fg)))
+        figs.append(FigureItem(f"responses_{tag}{i}",
+                               partial(_responses_figure, res, chs, pairs, s, T_resp, ref_method, plots, suffix),
+                               _caption(f"responses to {s.label} at T = {T_resp:g} s against the exact response{suffix}")))
     if chs.system is not None and full:
         first = res.methods[0]
-        s0 = res.inputs[0]
-        per = list(res.periods)[-4:]
-        refs = [reference(chs.system, s0, T=min(per) / 4, t_final=res.t_final, method=ref_method)]
-        resp, bad_T = [], []
-        fspec = next(sp for sp in res.methods if sp.label == first.label)
-        for T in per:
-            try:
-                md = plan.model(fspec, T, chs)
-            except ValueError:
-                continue
-            resp.append(md.simulate(s0, res.t_final))
-            if not md.stable:
-                bad_T.append(T)
-        fg = plots.plot_periods(refs, resp, f"{first.label} at several periods, input {s0.label}{suffix}", unstable=bad_T)
-        figs.append(FigureItem(f"periods{tag}", fg, f"{first.label} at several sampling periods{suffix}"
-                               + _left_out_caption(fg)))
+        figs.append(FigureItem(f"periods{tag}", partial(_periods_figure, res, chs, ref_method, plots, suffix),
+                               _caption(f"{first.label} at several sampling periods{suffix}")))
         zp = [(lab, m) for lab, m in pairs if m.zeros is not None]
         ms, labs = [m for _, m in zp], [lab for lab, _ in zp]
-        figs.append(FigureItem(f"bode{tag}", plots.plot_bode(chs.system, ms, title=f"Bode plot at T = {T_resp:g} s{suffix}", labels=labs),
+        figs.append(FigureItem(f"bode{tag}", partial(plots.plot_bode, chs.system, ms, title=f"Bode plot at T = {T_resp:g} s{suffix}",
+                                                     labels=labs),
                                "discrete models against the continuous system, up to Nyquist (dotted)"))
-        figs.append(FigureItem(f"pzmap{tag}", plots.plot_pzmap(ms, title=f"z-plane at T = {T_resp:g} s{suffix}", labels=labs),
+        figs.append(FigureItem(f"pzmap{tag}", partial(plots.plot_pzmap, ms, title=f"z-plane at T = {T_resp:g} s{suffix}", labels=labs),
                                "poles and zeros"))
     return Section(title=f"Responses at T = {T_resp:g} s{suffix}", figures=tuple(figs))
 

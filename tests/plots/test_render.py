@@ -20,8 +20,9 @@ def _figs(n=4):
         for j in range(5):
             axes[0, 0].plot(np.arange(50), rng.normal(size=50).cumsum(), label=f"series {j}")
         axes[1, 0].plot(10 ** np.linspace(-3, 1, 50), 10 ** rng.uniform(-9, 1, 50))
-        axes[1, 0].set_xscale("log")   # mathtext tick labels: the fonts a fork must not share
+        axes[1, 0].set_xscale("log")
         axes[1, 0].set_yscale("log")
+        axes[1, 0].set_ylabel(r"$\sigma^2$ (mathtext: the fonts a fork must not share)")
         out[f"f{k}"] = finish(fig, axes, title=f"figure {k}", footnotes=["a note under the axes"])
     return out
 
@@ -90,3 +91,109 @@ def test_report_parallel_pngs_identical(tmp_path):
     b = write_report(tmp_path / "b", "t", secs, jobs=2)
     for k in figs:
         assert a[f"{k}.png"].read_bytes() == b[f"{k}.png"].read_bytes()
+
+
+def _built(k: int):
+    """A figure builder's body (seeded: the same figure every call)."""
+    rng = np.random.default_rng(k)
+    fig, axes = new_figure()
+    axes[0, 0].plot(10 ** np.linspace(-3, 1, 40), 10 ** rng.uniform(-9, 1, 40), label=f"series {k}")
+    axes[0, 0].set_xscale("log")
+    axes[0, 0].set_yscale("log")
+    fig.sdp_left_out = (("m", "unstable"),) if k % 2 else ()
+    return finish(fig, axes, title=f"built {k}")
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_builders_render_where_they_are_built_and_equal_eager_figures():
+    from functools import partial
+
+    builders = {f"b{k}": partial(_built, k) for k in range(4)}
+    eager = _figrender.render_pngs({k: _built(i) for i, k in enumerate(builders)}, jobs=1)
+
+    def extract(name, fig):
+        return name, fig._suptitle.get_text()
+
+    for jobs in (1, 3):
+        out = _figrender.render_figures(builders, jobs=jobs, extract=extract)
+        assert list(out) == list(builders)
+        assert {k: png for k, (png, _) in out.items()} == eager
+        assert {k: x for k, (_, x) in out.items()} == {k: (k, f"built {k[1:]}") for k in builders}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_builder_warnings_are_raised_here_and_errors_name_the_figure(tmp_path, jobs):
+    import warnings
+
+    def warns():
+        warnings.warn("said while building", UserWarning, stacklevel=2)
+        return _built(0)
+
+    figs = {"a": partial_(_built, 1), "w": warns, "c": partial_(_built, 2)}
+    with pytest.warns(UserWarning, match="said while building"):
+        out = _figrender.render_figures(figs, jobs=jobs)
+    assert set(out) == {"a", "w", "c"}
+
+    def fails():
+        raise ValueError("no data for it")
+
+    with pytest.raises(RuntimeError, match="figure 'bad' failed to render: ValueError: no data for it"):
+        _figrender.render_figures({"bad": fails, "odd": lambda: 3, "c": figs["c"]}, jobs=jobs)
+    with pytest.raises(RuntimeError, match="figure 'odd' failed to render: TypeError: a figure builder returned int"):
+        _figrender.render_figures({"odd": lambda: 3, "c": figs["c"], "a": figs["a"]}, jobs=jobs)
+    out_dir = tmp_path / "rep"
+    with pytest.raises(RuntimeError, match="'bad'"):
+        write_report(out_dir, "t", [Section("s", figures=(FigureItem("a", figs["a"]), FigureItem("bad", fails)))],
+                     jobs=jobs)
+    assert not out_dir.exists()
+
+
+def partial_(f, *a):
+    from functools import partial
+
+    return partial(f, *a)
+
+
+def test_lazy_figure_item_caption_from_the_built_figure(tmp_path):
+    from functools import partial
+
+    def cap(fig):
+        return "built figure" + ("; left out: " + fig.sdp_left_out[0][0] if fig.sdp_left_out else "")
+
+    item = FigureItem("b1", partial(_built, 1), cap)
+    assert item.build() is item.build()
+    assert item.caption_for() == "built figure; left out: m"
+    with pytest.raises(TypeError, match="caption must be text or a callable"):
+        FigureItem("x", partial(_built, 1), 3)
+    files = write_report(tmp_path / "r", "t", [Section("s", figures=(item, FigureItem("b2", partial(_built, 2), cap),
+                                                                     FigureItem("b3", partial(_built, 3), "plain")))],
+                         jobs=2)
+    html = files["report.html"].read_text()
+    assert html.count("built figure; left out: m") == 1 and "built figure" in html and "plain" in html
+    assert files["b2.png"].read_bytes() == _figrender.render_png(_built(2))
+
+
+def test_log_tick_labels_are_plain_text():
+    from sdpkit._figstyle import plain_math
+
+    assert plain_math(r"$\mathdefault{10^{-3}}$") == "10\u207b\u00b3"
+    assert plain_math(r"$\mathdefault{2\times10^{4}}$") == "2\u00d710\u2074"
+    assert plain_math(r"$\mathdefault{0.5}$") == "0.5"
+    assert plain_math(r"$\mathdefault{10^{0.50}}$") == r"$\mathdefault{10^{0.50}}$"  # no plain form: kept
+    assert plain_math("") == "" and plain_math("$") == "$"
+    fig = _built(1)
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() + ax.get_yticklabels()
+              + ax.get_xticklabels(minor=True) + ax.get_yticklabels(minor=True)]
+    assert any(lab for lab in labels) and not any("$" in lab for lab in labels)
+    assert "10\u207b\u00b9" in labels or "10\u207b\u00b2" in labels
+    # a formatter the caller chose is kept
+    from matplotlib.ticker import FormatStrFormatter
+
+    fig2, axes = new_figure()
+    axes[0, 0].plot([1, 100], [1, 2])
+    axes[0, 0].set_xscale("log")
+    axes[0, 0].xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    finish(fig2, axes)
+    assert isinstance(axes[0, 0].xaxis.get_major_formatter(), FormatStrFormatter)

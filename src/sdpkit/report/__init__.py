@@ -68,15 +68,39 @@ class Table:
 @notebook_repr
 @dataclass(frozen=True)
 class FigureItem:
-    """A matplotlib figure to embed, saved as ``<name>.png``."""
+    """A matplotlib figure to embed, saved as ``<name>.png``.
+
+    ``figure``: the Figure, or a builder (a zero-argument callable returning it) that
+    :func:`write_report` calls in the process rendering the figure, so figures are built in
+    parallel (:func:`sdpkit._figrender.render_figures`); :meth:`build` gives the Figure
+    either way. ``caption``: text, or a callable ``caption(figure) -> str`` for a caption
+    that depends on what the figure left out (:meth:`caption_for`)."""
 
     name: str
     figure: Any
-    caption: str = ""
+    caption: Any = ""
 
     def __post_init__(self) -> None:
         if not re.fullmatch(r"[A-Za-z0-9_.\-]+", self.name):
             raise ValueError(f"figure name {self.name!r} must use only letters, digits, '_', '-', '.'")
+        if not (isinstance(self.caption, str) or callable(self.caption)):
+            raise TypeError(f"figure {self.name!r}: caption must be text or a callable, got {type(self.caption).__name__}")
+
+    def build(self) -> Any:
+        """The matplotlib Figure (a builder is called once; later calls return the same one)."""
+        from .._figrender import build_figure
+
+        fig = self.__dict__.get("_built")
+        if fig is None:
+            fig = build_figure(self.figure)
+            object.__setattr__(self, "_built", fig)
+        return fig
+
+    def caption_for(self, fig: Any = None) -> str:
+        """The caption text (a callable caption is given the figure, built if not passed)."""
+        if isinstance(self.caption, str):
+            return self.caption
+        return str(self.caption(self.build() if fig is None else fig))
 
 
 @notebook_repr
@@ -161,8 +185,32 @@ def figure_specs(sections: Sequence[Section]) -> tuple[dict[str, str] | None, st
 
     if plotly_missing() is not None:
         return None, None
-    specs = {f.name: spec_json(figure_spec(f.figure)) for s in sections for f in s.figures}
+    specs = {f.name: spec_json(figure_spec(f.build())) for s in sections for f in s.figures}
     return specs, (plotly_js() if specs else None)
+
+
+def _render_figures(sections: Sequence[Section], interactive: bool, jobs: int | None
+                    ) -> tuple[list[Section], dict[str, bytes], dict[str, str] | None, str | None]:
+    """Build and render every figure (over ``jobs`` processes, each figure's PNG, plotly
+    spec and caption where it is built): (sections with their captions as text, PNGs,
+    specs or None, plotly.js or None)."""
+    from dataclasses import replace
+
+    from .._figrender import render_figures
+    from ._plotly import figure_spec, plotly_js, plotly_missing, spec_json
+
+    items = {f.name: f for s in sections for f in s.figures}
+    with_specs = interactive and plotly_missing() is None
+
+    def extract(name: str, fig: Any) -> tuple[str | None, str]:
+        return (spec_json(figure_spec(fig)) if with_specs else None), items[name].caption_for(fig)
+
+    out = render_figures({n: f.__dict__.get("_built", f.figure) for n, f in items.items()}, jobs=jobs, extract=extract)
+    pngs = {n: png for n, (png, _) in out.items()}
+    specs = {n: spec for n, (_, (spec, _c)) in out.items()} if with_specs else None
+    done = [replace(s, figures=tuple(replace(f, caption=out[f.name][1][1]) for f in s.figures)) if s.figures else s
+            for s in sections]
+    return done, pngs, specs, (plotly_js() if specs else None)
 
 
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
@@ -228,10 +276,7 @@ def write_report(
 
         if find_browser() is None:
             raise PdfError(NO_BROWSER)
-    specs, js = figure_specs(sections) if interactive else (None, None)
-    from .._figrender import render_pngs
-
-    pngs = render_pngs({f.name: f.figure for s in sections for f in s.figures}, jobs=jobs)
+    sections, pngs, specs, js = _render_figures(sections, interactive, jobs)
     stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     try:
         from importlib.metadata import version
