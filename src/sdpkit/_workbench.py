@@ -276,7 +276,7 @@ def workbench_sections(res, T_resp: float, T_list: float, ref_method: str = "exa
             data[label] = {"num": nm, "den": dn, "listing": m.listing(), "stable": m.stable}
         width = max((len(r) for r in rows), default=3)
         rows = [r + (None,) * (width - len(r)) for r in rows]
-        lst_tables = [Table(("method", "", *[f"z^-{i}" for i in range(width - 2)]), rows,
+        lst_tables = [Table(("method", "", *[f"z^-{i}" if i else "z^0" for i in range(width - 2)]), rows,
                             caption=f"discrete coefficients of the plant at T = {T_list:g} s, descending powers of z (den[0] = 1)",
                             export="coefficients")]
         for _label, m in models_list:
@@ -538,15 +538,29 @@ def sweep_answer(res, rec=None) -> Answer:
 
 
 def _flagged(res, ch) -> list[str]:
+    """One line per flagged method: its periods and the reasons, a reason whose detail
+    differs between periods written once with each period's detail."""
     out = []
-    why: dict[tuple[str, float], str] = {}
+    why: dict[tuple[str, float], tuple[str, str]] = {}
     for r in res.records:
         if r.channel == ch and r.flag and (r.method, r.T) not in why:
-            why[(r.method, r.T)] = r.flag + (f" ({r.note})" if r.note else "")
+            why[(r.method, r.T)] = (r.flag, r.note or "")
     for m in res.methods:
-        bad = [(T, why[(m.label, T)]) for T in res.periods if (m.label, T) in why]
-        if bad:
-            reasons = list(dict.fromkeys(w for _, w in bad))
-            out.append(f"{m.label} at T = {', '.join(f'{T:.4g}' for T, _ in bad)} s: {'; '.join(reasons[:2])}"
-                       + (f" (and {len(reasons) - 2} more)" if len(reasons) > 2 else ""))
+        bad = [(T, *why[(m.label, T)]) for T in res.periods if (m.label, T) in why]
+        if not bad:
+            continue
+        by_flag: dict[str, list[tuple[float, str]]] = {}
+        for T, flag, note in bad:
+            by_flag.setdefault(flag, []).append((T, note))
+        reasons = []
+        for flag, items in by_flag.items():
+            notes = [n for _, n in items if n]
+            if not notes:
+                reasons.append(flag)
+            elif len(set(notes)) == 1:
+                reasons.append(f"{flag} ({notes[0]})")
+            else:
+                reasons.append(f"{flag} (" + "; ".join(f"{n} at T = {T:.4g} s" for T, n in items if n) + ")")
+        out.append(f"{m.label} at T = {', '.join(f'{T:.4g}' for T, _, _ in bad)} s: {'; '.join(reasons[:2])}"
+                   + (f" (and {len(reasons) - 2} more)" if len(reasons) > 2 else ""))
     return out

@@ -258,4 +258,48 @@ def test_orders_matrix_and_answer_against_the_records(small_sweep):
                 assert cell == "none usable"
     flagged = {r.method for r in res.records if r.flag}
     assert {f.split(" at T")[0] for f in a.flagged} == flagged
+    for line in a.flagged:  # each reason once, each period's own detail named
+        meth = line.split(" at T")[0]
+        pairs = {(r.flag, r.note) for r in res.records if r.method == meth and r.flag}
+        flags = {f for f, _ in pairs}
+        if len(flags) <= 2:
+            assert all(line.count(f) == 1 for f in flags), line
+            assert all(n in line for _, n in pairs if n), line
     assert re.match(r"Best MSE per input: ", a.answer)
+
+
+def test_flagged_line_names_each_reason_once_with_each_periods_detail():
+    from types import SimpleNamespace as NS
+
+    from sdpkit._workbench import _flagged
+
+    rec = [NS(method="ab2", T=T, channel="", flag="unstable model", note=f"model spectral radius {rho}")
+           for T, rho in ((0.1157, 1.037), (0.1571, 1.56258))]
+    rec += [NS(method="ab2", T=0.1571, channel="", flag="unstable model", note="again, ignored"),
+            NS(method="rk2", T=0.1571, channel="", flag="diverged", note=""),
+            NS(method="sage", T=0.05, channel="", flag="pole moved", note="by 0.1"),
+            NS(method="sage", T=0.1, channel="", flag="pole moved", note="by 0.1")]
+    res = NS(records=rec, periods=(0.05, 0.1, 0.1157, 0.1571), methods=[NS(label=m) for m in ("sage", "ab2", "rk2", "rk4")])
+    assert _flagged(res, "") == [
+        "sage at T = 0.05, 0.1 s: pole moved (by 0.1)",
+        "ab2 at T = 0.1157, 0.1571 s: unstable model (model spectral radius 1.037 at T = 0.1157 s; "
+        "model spectral radius 1.56258 at T = 0.1571 s)",
+        "rk2 at T = 0.1571 s: diverged"]
+
+
+def test_arso_answer_names_the_frame_time_of_a_winner_run_at_another_one():
+    from types import SimpleNamespace as NS
+
+    from sdpkit.nonlinear._project import arso_answer
+
+    cols = ("J", "state", "unit", "ARSO-2 (3 successes / 50 trials)", "AB-2", "hamming (T = 0.25)")
+    rows = [("J1", "x", "ft", 1.5, 1.8, 0.18), ("J2", "h", "ft", 1.5, 3.3, 0.15), ("J3", "v", "ft/s", 0.14, 0.17, "unstable")]
+    study = NS(maneuvers=("one",), table_1_1=lambda: (cols, rows), stability=(), model_name="m", T=0.5)
+    a = arso_answer(study).answer
+    assert a.startswith("hamming at T = 0.25 s has the lowest RMS error on 2 of 3 states (x: hamming; h: hamming; "
+                        "v: ARSO-2).")
+    assert a.endswith("At T = 0.5 s itself (the comparison methods run at a shorter frame time, with more derivative "
+                      "evaluations per second): ARSO-2 on 3 of 3 states.")
+    rows2 = [("J1", "x", "ft", 1.5, 1.8, 2.0)]
+    a2 = arso_answer(NS(maneuvers=("one",), table_1_1=lambda: (cols, rows2), stability=(), model_name="m", T=0.5)).answer
+    assert a2 == "ARSO-2 has the lowest RMS error on 1 of 1 states (x: ARSO-2)."

@@ -255,21 +255,40 @@ def sections_from_study(study, model, comparisons=()) -> list[Section]:
 def arso_answer(study) -> Answer:
     """The ARSO study's Summary entry: which operator integrates the model best, state by state."""
     import math
+    import re
 
     m1 = study.maneuvers[0]
     cols, rows = study.table_1_1()
     methods = list(cols[3:])
-    wins: dict[str, int] = {}
-    per = []
-    for r in rows:
-        vals = [(float(v), methods[k]) for k, v in enumerate(r[3:]) if isinstance(v, (int, float)) and math.isfinite(v)]
-        if vals:
-            b = min(vals)[1]
-            wins[b] = wins.get(b, 0) + 1
-            per.append(f"{r[1]}: {b.split(' (')[0]}")
+
+    def name(col: str) -> str:  # "ARSO-2 (34 successes / ...)" -> "ARSO-2"; keep a column's own frame time
+        base = col.split(" (")[0]
+        m = re.search(r"\(T = ([^)]+)\)", col)
+        return f"{base} at T = {m.group(1)} s" if m else base
+
+    def wins_of(keep) -> tuple[dict[str, int], list[str]]:
+        wins: dict[str, int] = {}
+        per = []
+        for r in rows:
+            vals = [(float(v), methods[k]) for k, v in enumerate(r[3:])
+                    if keep(methods[k]) and isinstance(v, (int, float)) and math.isfinite(v)]
+            if vals:
+                b = min(vals)[1]
+                wins[b] = wins.get(b, 0) + 1
+                per.append(f"{r[1]}: {name(b).split(' at T')[0]}")
+        return wins, per
+
+    wins, per = wins_of(lambda c: True)
     order = sorted(wins, key=lambda m: -wins[m])
-    head = (f"{order[0].split(' (')[0]} has the lowest RMS error on {wins[order[0]]} of {len(rows)} states"
+    head = (f"{name(order[0])} has the lowest RMS error on {wins[order[0]]} of {len(rows)} states"
             if order else "no method completed the maneuver")
+    head += "." if not per else f" ({'; '.join(per)})."
+    if order and "(T = " in order[0]:  # the winner ran at another frame time: also the answer at T itself
+        same, _ = wins_of(lambda c: "(T = " not in c)
+        best = sorted(same, key=lambda m: -same[m])
+        if best:
+            head += (f" At T = {study.T:g} s itself (the comparison methods run at a shorter frame time, with more "
+                     f"derivative evaluations per second): {name(best[0])} on {same[best[0]]} of {len(rows)} states.")
     flagged = tuple(f"{s.method} at T = {s.T:g} s: " + ("linearly unstable at trim" if not s.linear_stable else "")
                     + ("; " if not s.linear_stable and not s.completed else "")
                     + ("" if s.completed else f"simulation aborted ({s.reason})")
@@ -278,7 +297,7 @@ def arso_answer(study) -> Answer:
         question=(f"Which integration operator simulates {study.model_name} on maneuver {m1!r} at T = {study.T:g} s "
                   f"({1 / study.T:.4g} Hz) closest to the reference: the ARSO-optimized coefficients, the classical "
                   "multistep formulas, or the comparison methods?"),
-        answer=head + ("." if not per else f" ({'; '.join(per)})."),
+        answer=head,
         table=Table(tuple(cols), tuple(tuple(r) for r in rows),
                     caption=f"RMS error J of each state, maneuver {m1!r} (Table 1.1)"),
         flagged=flagged, kind="ARSO (nonlinear simulation)")
