@@ -34,7 +34,7 @@ def result(benchmark: str, ratio: float, *, peer: str, target: str, **extra) -> 
     rec = {"benchmark": benchmark, "ratio": round(r, 4) if math.isfinite(r) else None, "peer": peer,
            "target": target, "met": _met(r, target)}
     for k, v in extra.items():
-        rec[k] = round(v, 6) if isinstance(v, float) else v
+        rec[k] = float(f"{v:.7g}") if isinstance(v, float) else v  # 7 significant digits (tiny optima stay)
     rec.setdefault("load", round(os.getloadavg()[0], 2))
     print("RESULT " + json.dumps(rec), flush=True)
     return rec

@@ -9,8 +9,10 @@ against SLSQP on the epigraph form (``_td_solve.epigraph_nlp``, the same data). 
 optimum of each is printed: the LP's must be no worse than SLSQP's.
 
 Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples) or ``--full`` (adds
-200,000 samples and 20 coefficients; SLSQP there takes minutes). CPU time, best of one or
-two runs. Prints ``RESULT`` lines for bench/run_all.py.
+200,000 samples and 20 coefficients; SLSQP there takes minutes). ``--samples N`` keeps the
+rows of N samples only; ``--slsqp-cap S`` stops SLSQP after S CPU seconds (the ratio is then
+a lower bound, marked ``>=``). CPU time, best of one or two runs. Prints ``RESULT`` lines
+for bench/run_all.py.
 """
 
 # run_all: quick
@@ -21,6 +23,7 @@ two runs. Prints ``RESULT`` lines for bench/run_all.py.
 from __future__ import annotations
 
 import argparse
+import signal
 import time
 import warnings
 
@@ -42,6 +45,28 @@ def cpu(f, repeat=1):
     return best, out
 
 
+class _Capped(Exception):
+    pass
+
+
+def capped(f, cap: float):
+    """``(cpu seconds, f() or None)``: None when f ran past ``cap`` CPU seconds (SIGPROF)."""
+    def stop(signum, frame):
+        raise _Capped
+
+    old = signal.signal(signal.SIGPROF, stop)
+    signal.setitimer(signal.ITIMER_PROF, cap)
+    t0 = time.process_time()
+    try:
+        out = f()
+    except _Capped:
+        out = None
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
+    return time.process_time() - t0, out
+
+
 def system(n: int, rng) -> sd.LTISystem:
     poles: list[complex] = []
     while len(poles) < n:
@@ -57,6 +82,8 @@ def system(n: int, rng) -> sd.LTISystem:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true", help="also 200,000 samples and 20 free coefficients")
+    ap.add_argument("--samples", type=int, default=None, help="only the rows of this many samples")
+    ap.add_argument("--slsqp-cap", type=float, default=3600.0, help="CPU seconds after which SLSQP is stopped")
     args = ap.parse_args()
     from threadpoolctl import threadpool_limits
 
@@ -68,13 +95,22 @@ def main() -> None:
     print(f"{'samples':>8} {'free':>5} {'LP s':>8} {'SLSQP s':>9} {'ratio':>7} {'LP max|e|':>13} {'SLSQP max|e|':>13}")
     for N, free in cases:
         n = max(2, (free + 1) // 2)
-        G = system(n, rng)
+        G = system(n, rng)  # drawn for every row, so --samples keeps each row's system
+        if args.samples is not None and N != args.samples:
+            continue
         T = 100.0 / N
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             prob = linear_problem(G, T, zeros=free - 1, inputs=[sd.sine(1.0, 1.0)], t_final=(N - 1) * T)
         t_lp, lp = cpu(lambda prob=prob: solve_linear(prob.P, prob.r, "minmax", prob.eq), 2)
-        t_nl, nl = cpu(lambda prob=prob, lp=lp: epigraph_nlp(prob.P, prob.r, prob.eq, maxiter=3000))
+        t_nl, nl = capped(lambda prob=prob: epigraph_nlp(prob.P, prob.r, prob.eq, maxiter=3000), args.slsqp_cap)
+        if nl is None:  # stopped at the cap: SLSQP's time (and the ratio) is a lower bound
+            print(f"{N:8d} {prob.P.shape[1]:5d} {t_lp:8.3f} {'>=' + format(t_nl, '.0f'):>9} {'>=' + format(t_nl / t_lp, '.0f'):>7} "
+                  f"{lp.value:13.6e} {'(stopped)':>13}")
+            result(f"td_lp.{N}_{prob.P.shape[1]}", t_nl / t_lp, peer=f"SLSQP on the epigraph form, {N} samples",
+                   target=">= 10", unit="speed-up (CPU), lower bound: SLSQP stopped at the cap", lp_value=lp.value,
+                   slsqp_value=None, lower_bound=True)
+            continue
         print(f"{N:8d} {prob.P.shape[1]:5d} {t_lp:8.3f} {t_nl:9.3f} {t_nl / t_lp:7.1f} {lp.value:13.6e} {nl.value:13.6e}")
         # no worse than SLSQP, up to rounding of the fit (1e4 eps of the targets)
         ok = lp.value <= nl.value * (1 + 1e-9) + 1e4 * np.finfo(float).eps * float(np.max(np.abs(prob.r)))

@@ -116,7 +116,11 @@ def _lanes_input(U: Any, model, b: int | None, what: str) -> np.ndarray:
         raise ValueError(f"{what}: {U.shape[2]} input lanes for {b} models (give one shared input or one per model)")
     if b is not None and U.shape[2] == 1 and b > 1:
         U = np.broadcast_to(U, (U.shape[0], m, b))
-    if not np.all(np.isfinite(U)):
+    # a finite sum means every sample is finite (an inf or a NaN makes the sum non-finite);
+    # only a sum that overflowed needs the sample-by-sample look
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = np.sum(U)
+    if not np.isfinite(total) and not np.all(np.isfinite(U)):
         raise ValueError("input samples contain non-finite values")
     return np.ascontiguousarray(U)
 
@@ -169,11 +173,17 @@ def _start(models, U: np.ndarray, x0s, startup, states):
 
 
 class _Finals(Sequence):
-    """The lanes' final states (a sequence of :class:`SimState`), made on first access."""
+    """The lanes' final states (a sequence of :class:`SimState`), made on first access.
 
-    def __init__(self, make, b: int):
+    ``batch_finals``: ``(X (n, b), k)`` when every lane ended on the state space at sample
+    ``k`` (a continuation then starts from ``X`` without making a state per lane), else None.
+    """
+
+    def __init__(self, make, b: int, whole=None, meta=None):
         self._make, self._b = make, b
         self._cache: dict[int, SimState] = {}
+        self.batch_finals = whole
+        self.meta = meta  # (periods (b,), method, startup) of the lanes
 
     def __len__(self) -> int:
         return self._b
@@ -200,6 +210,28 @@ class _Finals(Sequence):
         return f"<{self._b} final states>"
 
 
+def _uniform(models, x0s, startup, states):
+    """``(X0 (n, b), k0)`` when every lane starts on the state space at one sample with
+    nothing to do per lane (from rest or x0 without a start-up, or continuing a batch that
+    ended on the state space), else None."""
+    model = models[0]
+    b = len(models)
+    if states is not None:
+        fin = getattr(states, "batch_finals", None)
+        if fin is None:
+            return None
+        X, k0 = fin
+        return X, k0
+    st = initial_state(model, x0s[0], startup, None)
+    if st.kind != "state":
+        return None
+    if all(x is x0s[0] for x in x0s):
+        X0 = np.repeat(np.asarray(st.x, dtype=float).reshape(-1, 1), b, axis=1)
+    else:
+        X0 = np.stack([np.asarray(initial_state(model, x, startup, None).x, dtype=float) for x in x0s], axis=1)
+    return X0, 0
+
+
 def _run(models, U: np.ndarray, x0s, startup, keep: bool, states, shared: bool):
     from . import _batch_kernels as bk
     from . import kernels
@@ -207,106 +239,120 @@ def _run(models, U: np.ndarray, x0s, startup, keep: bool, states, shared: bool):
     model = models[0]
     N, m, b = U.shape
     n, p = model.order, model.C.shape[0]
-    for st in states or ():
+    su = _startup_of_lanes(model, startup, states)
+    for st in (states if states is not None and getattr(states, "batch_finals", None) is None else ()):
         if st.diverged:
             raise ValueError("the simulation diverged; its state cannot be continued")
-    sts, starts, done = _start(models, U, x0s, startup, states)
     Y = np.empty((N, p, b))
     X = np.empty((N, n, b)) if keep else None
     bad = np.full(b, -1, dtype=np.int64)
     special: dict = {}  # lane -> its final state, for lanes not on the batched loop
-    for lane, (Yl, Xl) in starts.items():
-        Y[:done, :, lane] = Yl
-        if X is not None:
-            X[:done, :, lane] = Xl
+    sts: Any = None
+    X0: Any = None
+    uni = _uniform(models, x0s, startup, states)
+    if uni is not None:
+        X0, k0 = uni
+        done = 0
+        ss_lanes = list(range(b))
+    else:
+        sts, starts, done = _start(models, U, x0s, startup, states)
+        k0 = sts[0].k - done if sts else 0
+        for lane, (Yl, Xl) in starts.items():
+            Y[:done, :, lane] = Yl
+            if X is not None:
+                X[:done, :, lane] = Xl
+        ss_lanes = []
+        for lane in range(b):
+            st = sts[lane]
+            if st.diverged:
+                bad[lane] = st.k
+                special[lane] = st
+            elif N - done == 0 or st.kind != "state":
+                special[lane] = st
+            else:
+                ss_lanes.append(lane)
     rest = N - done
-    ss_lanes = []
-    may_sos = rest >= SOS_MIN_SAMPLES and model.is_siso and not keep
-    for lane in range(b):
-        st, mdl = sts[lane], models[lane]
-        if st.diverged:
-            bad[lane] = st.k
-            special[lane] = st
-            continue
-        if rest == 0:
-            special[lane] = st
-            continue
-        if st.kind == "sos":
-            z = np.array(st.x)
-            y, bb = kernels.sos_filter_state(np.ascontiguousarray(mdl.sos), np.ascontiguousarray(U[done:, 0, lane]), z)
+    # a long SISO run from rest goes on the sections where that lane's check allows
+    # (exactly as the one-by-one run would); a lane continuing on sections stays there
+    if rest >= SOS_MIN_SAMPLES and model.is_siso and not keep:
+        ok_of = {id(md): md._fast_path_ok() for md in models}
+        sos_ok = [ok_of[id(md)] for md in models]
+        keep_ss = []
+        for j, lane in enumerate(ss_lanes):
+            mdl = models[lane]
+            x = X0[:, j] if X0 is not None else np.asarray(sts[lane].x)
+            if (sos_ok[lane] and k0 + done == 0 and not np.any(x)
+                    and (fast := mdl._fast_run(U[done:, :, lane])) is not None):
+                y, bb, zz = fast
+                Y[done:, 0, lane] = y
+                special[lane] = SimState("sos", zz, done + rest, mdl.T, mdl.method, su, diverged=bb >= 0)
+                if bb >= 0:
+                    bad[lane] = done + int(bb)
+            else:
+                keep_ss.append(lane)
+        if X0 is not None and len(keep_ss) < len(ss_lanes):
+            X0 = X0[:, keep_ss]
+        ss_lanes = keep_ss
+    for lane, st in list(special.items()) if sts is not None else ():
+        if st.kind == "sos" and not st.diverged and st.k == k0 + done and rest:  # continuing on the sections
+            mdl = models[lane]
+            zz = np.array(st.x)
+            y, bb = kernels.sos_filter_state(np.ascontiguousarray(mdl.sos), np.ascontiguousarray(U[done:, 0, lane]), zz)
             Y[done:, 0, lane] = y
-            special[lane] = SimState("sos", z, st.k + rest, mdl.T, mdl.method, st.startup, diverged=bb >= 0)
+            special[lane] = SimState("sos", zz, st.k + rest, mdl.T, mdl.method, st.startup, diverged=bb >= 0)
             if bb >= 0:
                 bad[lane] = done + int(bb)
-            continue
-        # a long SISO run from rest goes on the sections where that lane's check allows
-        # (exactly as the one-by-one run would)
-        if (may_sos and st.kind == "state" and st.k == 0 and not np.any(st.x)
-                and (fast := mdl._fast_run(U[done:, :, lane])) is not None):
-            y, bb, z = fast
-            Y[done:, 0, lane] = y
-            special[lane] = SimState("sos", z, st.k + rest, mdl.T, mdl.method, st.startup, diverged=bb >= 0)
-            if bb >= 0:
-                bad[lane] = done + int(bb)
-            continue
-        ss_lanes.append(lane)
     pos: dict = {}
     xout = np.empty((n, 0))
     if ss_lanes:
-        idx = np.asarray(ss_lanes)
         every = len(ss_lanes) == b
-        Ul = U[done:] if every and done == 0 else np.ascontiguousarray(U[done:][:, :, idx])
-        if every and all(st is sts[0] for st in sts):
-            Xs0 = np.repeat(np.asarray(sts[0].x, dtype=float).reshape(n, 1), b, axis=1)
-        else:
-            Xs0 = np.ascontiguousarray(np.stack([np.asarray(sts[i].x, dtype=float) for i in ss_lanes], axis=1))
-        cA, cB, cC, cD = _compressed([model], [0]) if shared else _compressed(models, ss_lanes)
-        Yb, Xb, bb, xout = bk.ss_batch(cA, cB, cC, cD, Ul, Xs0, keep, not shared, bk.chunk_for(n))
+        if X0 is None:
+            X0 = np.stack([np.asarray(sts[i].x, dtype=float) for i in ss_lanes], axis=1)
+        X0 = np.ascontiguousarray(X0, dtype=float)
         if every:
-            Y[done:] = Yb
-            if X is not None:
-                X[done:] = Xb
+            Ul, Yl, Xl = U[done:], Y[done:], (X[done:] if X is not None else np.empty((0, n, b)))
         else:
-            Y[done:, :, idx] = Yb
+            idx = np.asarray(ss_lanes)
+            Ul = np.ascontiguousarray(U[done:][:, :, idx])
+            Yl = np.empty((rest, p, len(idx)))
+            Xl = np.empty((rest, n, len(idx))) if X is not None else np.empty((0, n, len(idx)))
+        ptr, col, val, grp = bk.plan([model] if shared else [models[i] for i in ss_lanes], n, m)
+        bb, xout = bk.ss_lanes(ptr, col, val, grp, Ul, X0, Yl, Xl, X is not None, bk.chunk_for(n, m, p, len(ss_lanes)))
+        if not every:
+            Y[done:, :, idx] = Yl
             if X is not None:
-                X[done:, :, idx] = Xb
-        hit = bb >= 0
-        bad[idx[hit]] = done + bb[hit]
+                X[done:, :, idx] = Xl
+            hit = bb >= 0
+            bad[idx[hit]] = done + bb[hit]
+        else:
+            hit = bb >= 0
+            bad[hit] = done + bb[hit]
         pos = {lane: j for j, lane in enumerate(ss_lanes)}
     for lane in np.nonzero(bad >= 0)[0]:  # NaN from the first bad sample on (start-up, sections)
         Y[bad[lane]:, :, lane] = np.nan
         if X is not None:
             X[bad[lane]:, :, lane] = np.nan
+    k_end = k0 + N
 
     def make(lane: int) -> SimState:
         if lane in special:
             return special[lane]
-        st, mdl = sts[lane], models[lane]
-        return SimState("state", xout[:, pos[lane]].copy(), st.k + rest, mdl.T, mdl.method, st.startup,
+        mdl = models[lane]
+        return SimState("state", xout[:, pos[lane]].copy(), k_end, mdl.T, mdl.method, su,
                         diverged=bool(bad[lane] >= 0))
 
-    return Y, X, bad, _Finals(make, b), sts
+    whole = len(pos) == b and not np.any(bad >= 0)
+    meta = (np.array([md.T for md in models]), model.method, su)
+    return Y, X, bad, _Finals(make, b, (xout, k_end) if whole else None, meta), k0
 
 
-def _stage_B(model) -> np.ndarray:
-    """(n, q m): the input matrices of the q input stages side by side, in the one-lane
-    loop's order of summation (stage, then input)."""
-    Bs = model.B.reshape(1, *model.B.shape) if not model.stages else np.stack([Bc for _, Bc in model.stages])
-    q, n, m = Bs.shape
-    return Bs.transpose(1, 0, 2).reshape(n, q * m)
+def _startup_of_lanes(model, startup, states) -> str:
+    if states is not None:
+        fin = getattr(states, "batch_finals", None)
+        return states[0].startup if fin is None else states.meta[2]
+    from ._stepping import _startup_of
 
-
-def _compressed(models, lanes):
-    """The four matrices in compressed rows, with a lane axis over ``lanes`` of ``models``."""
-    from ._batch_kernels import compress
-
-    sel = [models[i] for i in lanes]
-    m = sel[0].B.shape[1]
-    A = np.stack([md.A for md in sel], axis=-1)
-    B = np.stack([_stage_B(md) for md in sel], axis=-1)
-    C = np.stack([md.C for md in sel], axis=-1)
-    D = np.stack([md.D for md in sel], axis=-1)
-    return compress(A), compress(B, width=m), compress(C), compress(D)
+    return _startup_of(model, startup)
 
 
 def _x0_lanes(model, x0: Any, b: int) -> list:
@@ -328,8 +374,8 @@ def simulate_lanes(model, u: Any, *, x0: Any = None, states: bool = False, start
     U = _lanes_input(u, model, None, "simulate")
     b = U.shape[2]
     sts = _states_arg(state, b, [model] * b, x0, startup)
-    Y, X, bad, finals, _ = _run([model] * b, U, _x0_lanes(model, x0, b), startup, states, sts, shared=True)
-    t = (0 if sts is None else sts[0].k) + np.arange(U.shape[0], dtype=float)
+    Y, X, bad, finals, k0 = _run([model] * b, U, _x0_lanes(model, x0, b), startup, states, sts, shared=True)
+    t = k0 + np.arange(U.shape[0], dtype=float)
     return _response(model.method, model.T, t * model.T, Y, X, np.asarray(u, dtype=float), bad, finals)
 
 
@@ -358,9 +404,8 @@ def simulate_batch(models, u: Any, *, x0: Any = None, states: bool = False, star
     b = len(models)
     U = _lanes_input(u, m0, b, "simulate_batch")
     sts = _states_arg(state, b, models, x0, startup)
-    Y, X, bad, finals, _ = _run(models, U, _x0_lanes(m0, x0, b), startup, states, sts, shared=False)
+    Y, X, bad, finals, k0 = _run(models, U, _x0_lanes(m0, x0, b), startup, states, sts, shared=False)
     Ts = np.array([md.T for md in models])
-    k0 = 0 if sts is None else sts[0].k
     k = k0 + np.arange(U.shape[0], dtype=float)
     # one time axis when every model has the same period, else (N, b)
     t = k * Ts[0] if np.all(Ts == Ts[0]) else k[:, None] * Ts[None, :]
@@ -372,7 +417,18 @@ def _states_arg(state, b: int, models, x0, startup):
         return None
     if x0 is not None:
         raise ValueError("give either state= (to continue a run) or x0=, not both")
-    sts = tuple(state.final_states) if isinstance(state, BatchResponse) else tuple(state)
+    if isinstance(state, BatchResponse):
+        state = state.final_states
+    if isinstance(state, _Finals) and state.batch_finals is not None and len(state) == b:
+        Ts, method, su = state.meta
+        for md, T in zip(models, Ts):
+            if T != md.T or method != md.method:
+                raise ValueError(f"a state belongs to a {method!r} model at T = {T:g}, "
+                                 f"not this {md.method!r} model at T = {md.T:g}")
+        if startup is not None and integ.resolve_startup(startup) != su:
+            raise ValueError(f"the state was started with startup={su!r}; a continuation keeps it")
+        return state
+    sts = tuple(state)
     if len(sts) != b or not all(isinstance(s, SimState) for s in sts):
         raise ValueError(f"state must be the {b} final_states of a batch of {b} lanes")
     if len({s.k for s in sts}) != 1:

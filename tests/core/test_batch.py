@@ -181,3 +181,26 @@ def test_bad_batches_are_one_line_errors():
         m.simulate(np.ones((5, 0)))
     with pytest.raises(ValueError, match="at least one model"):
         simulate_batch([], np.ones(5))
+
+
+def test_wide_batch_crosses_chunks_and_continues():
+    """More lanes than one compiled chunk holds, a continuation taken from the batch's
+    final states directly (no state per lane), and finite inputs whose sum overflows."""
+    from sdpkit._batch_kernels import chunk_for
+
+    rng = np.random.default_rng(21)
+    G, T, _ = random_case(rng)
+    m = _model(G, T, "zoh")
+    b = chunk_for(m.order, 1, 1, 10**6) + 37
+    U = rng.standard_normal((120, b))
+    a = m.simulate(U[:70])
+    c = m.simulate(U[70:], state=a.final_states)
+    for lane in (0, 1, b // 2, b - 38, b - 1):
+        one = m.simulate(U[:70, lane])
+        assert _same(a.y[:, lane], one.y), lane
+        assert _same(c.y[:, lane], m.simulate(U[70:, lane], state=one.final_state).y), lane
+    assert np.allclose(c.t, np.arange(70, 120) * m.T)
+    with pytest.raises(ValueError, match="not this"):
+        _model(G, 2 * T, "zoh").simulate(U[70:], state=a.final_states)
+    big = np.full((5, 3), 1e308)
+    assert m.simulate(big).y.shape == (5, 3)
