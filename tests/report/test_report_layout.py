@@ -10,6 +10,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -303,3 +304,37 @@ def test_arso_answer_names_the_frame_time_of_a_winner_run_at_another_one():
     rows2 = [("J1", "x", "ft", 1.5, 1.8, 2.0)]
     a2 = arso_answer(NS(maneuvers=("one",), table_1_1=lambda: (cols, rows2), stability=(), model_name="m", T=0.5)).answer
     assert a2 == "ARSO-2 has the lowest RMS error on 1 of 1 states (x: ARSO-2)."
+
+
+def test_every_example_has_a_small_screenshot_in_docs():
+    # docs/make_screenshots.py regenerates them (headless Chromium over each example's report)
+    root = Path(__file__).resolve().parents[2]
+    names = sorted(p.stem for p in (root / "examples").glob("*.toml") if not p.stem.endswith("_model"))
+    shots = root / "docs" / "img" / "reports"
+    missing = [n for n in names if not (shots / f"{n}.jpg").is_file()]
+    assert missing == [], f"no screenshot for {missing}: python3 docs/make_screenshots.py --only {','.join(missing)}"
+    big = {p.name: p.stat().st_size for p in shots.glob("*.jpg") if p.stat().st_size > 200_000}
+    assert big == {}
+    text = (root / "docs" / "reports.md").read_text()
+    assert all(f"img/reports/{n}.jpg" in text for n in names)
+
+
+def test_envelope_answer_from_the_worst_cases():
+    from types import SimpleNamespace as NS
+
+    from sdpkit.envelope._project import envelope_answer
+
+    pts = [NS(label=lambda k=k: f"theta = {k}") for k in range(3)]
+    worst = [NS(method="zoh", T=0.1, index="mse", value=2e-3, flag="", point=1),
+             NS(method="tustin", T=0.1, index="mse", value=1e-3, flag="", point=2),
+             NS(method="ab2", T=0.1, index="mse", value=float("nan"), flag="unstable model", point=0),
+             NS(method="zoh", T=0.2, index="mse", value=4e-3, flag="", point=0),
+             NS(method="tustin", T=0.2, index="mse", value=5e-3, flag="", point=0),
+             NS(method="tustin", T=0.2, index="max", value=1e-9, flag="", point=0)]
+    study = NS(points=pts, worst=worst, model="pend", budget={"max": 1e-5}, best=NS(method="tustin", T=0.15))
+    a = envelope_answer(study)
+    assert a.answer == ("Smallest worst-case MSE: tustin at 1 of 2 periods.\n\n"
+                        "tustin meets the budget (max <= 1e-05) at every point of the envelope up to T = 0.15 s.")
+    assert [r[1] for r in a.table.rows] == ["tustin", "zoh"] and a.table.rows[0][3] == "theta = 2"
+    assert a.flagged == ("ab2 at T = 0.1 s: unstable model (at theta = 0)",)
+    assert "up to which T" in a.question and "3 trim points" in a.question

@@ -17,7 +17,7 @@ from typing import Any
 
 from .._validate import as_list
 from ..errors import ConfigError, InputError
-from ..report import Section, Table
+from ..report import Answer, Section, Table
 from ._point import grid_points
 from ._study import EnvelopeStudy, envelope_study
 
@@ -103,6 +103,7 @@ def study_sections(study: EnvelopeStudy) -> list[Section]:
                   caption="The worst case of each method and period over the envelope, and the point giving it",
                   export="envelope_worst.csv")
     secs = [Section(title="Envelope", text=text, tables=(pts, worst), key="envelope", data=study.to_dict(),
+                    answer=envelope_answer(study),
                     records=tuple({"point": r.point, "method": r.method, "T": r.T, "input": r.input,
                                    "channel": r.channel, "index": r.index, "value": r.value, "flag": r.flag}
                                   for r in study.records))]
@@ -121,6 +122,42 @@ def study_sections(study: EnvelopeStudy) -> list[Section]:
     if study.notes:
         secs.append(Section(title="Envelope notes", text="\n\n".join(study.notes), key="envelope_notes"))
     return secs
+
+
+def envelope_answer(study: EnvelopeStudy) -> Answer:
+    """The envelope's Summary entry: the method whose worst case over every point is the
+    smallest at each period, the budget's answer where one is given, and what was flagged."""
+    n = len(study.points)
+    Ts = sorted({w.T for w in study.worst})
+    idx = study.worst[0].index if study.worst else ""
+    q = (f"Which method follows {study.model!r} closest over its whole envelope ({n} trim points), judged by its "
+         f"worst case, at the periods studied" + (f" (T = {Ts[0]:.4g} to {Ts[-1]:.4g} s; index {idx.upper()})" if Ts else "")
+         + ("; and up to which T does one meet the budget at every point?" if study.budget else "?"))
+    rows: list[tuple[str, str, str, str]] = []
+    wins: dict[str, int] = {}
+    for T in Ts:
+        ok = [w for w in study.worst if w.T == T and w.index == idx and not w.flag and math.isfinite(w.value)]
+        if not ok:
+            rows.append((_g(T), "none usable", "", ""))
+            continue
+        b = min(ok, key=lambda w: w.value)
+        wins[b.method] = wins.get(b.method, 0) + 1
+        rows.append((_g(T), b.method, _g(b.value), study.points[b.point].label()))
+    order = sorted(wins, key=lambda m: -wins[m])
+    text = (f"Smallest worst-case {idx.upper()}: {order[0]} at {wins[order[0]]} of {len(Ts)} periods."
+            if order else "No method gave a finite worst case.")
+    if study.budget:
+        b_txt = ", ".join(f"{k} <= {v:g}" for k, v in study.budget.items())
+        best = study.best
+        text += "\n\n" + (f"{best.method} meets the budget ({b_txt}) at every point of the envelope up to T = "
+                           f"{best.T:.6g} s." if best is not None and best.T is not None
+                           else f"No method meets the budget ({b_txt}) over the envelope.")
+    flagged = tuple(f"{w.method} at T = {w.T:g} s: {w.flag} (at {study.points[w.point].label()})"
+                    for w in study.worst if w.flag)
+    table = Table(("T (s)", f"smallest worst-case {idx.upper()}", "value", "at the point"), tuple(rows),
+                  caption="each period's method with the smallest worst case over the envelope; flagged models are "
+                          "not considered")
+    return Answer(question=q, answer=text, table=table, flagged=flagged, kind="Envelope study")
 
 
 def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
