@@ -10,7 +10,8 @@ import numpy as np
 
 from .errors import InputError, LimitError
 
-__all__ = ["check_period", "as_bool", "as_list", "finite_array", "check_size"]
+__all__ = ["check_period", "as_bool", "as_list", "finite_array", "check_size", "real_number", "positive_number",
+           "number_in", "whole_number"]
 
 
 def check_period(T: Any) -> float:
@@ -72,3 +73,50 @@ def check_size(n: float, limit: int, what: str) -> int:
     if not math.isfinite(n) or n > limit:
         raise LimitError(f"{what} would be {n:.4g}, above the limit of {limit:,}; reduce it")
     return int(n)
+
+
+def real_number(value: Any, what: str) -> float:
+    """``value`` as a finite float; a bool, a non-number or NaN/inf is an :class:`InputError`
+    worded ``what must be ..., got ...`` (the one check behind the helpers below)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{what} must be a number, got the bool {value!r}")
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(f):
+        raise InputError(f"{what} must be finite, got {value!r}")
+    return f
+
+
+def positive_number(value: Any, what: str) -> float:
+    """A finite number > 0 (a period, a duration, a tolerance, a bound)."""
+    f = _real_or(value, what, "a positive number")
+    if not f > 0:
+        raise InputError(f"{what} must be a positive number, got {value!r}")
+    return f
+
+
+def number_in(value: Any, what: str, low: float, high: float, *, low_open: bool = True, high_open: bool = False) -> float:
+    """A finite number in the interval given (open or closed at each end; the interval is in
+    the message, e.g. ``pole_radius must be a number in (0, 1], got 1.5``)."""
+    span = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+    f = _real_or(value, what, f"a number in {span}")
+    if (f <= low if low_open else f < low) or (f >= high if high_open else f > high):
+        raise InputError(f"{what} must be a number in {span}, got {value!r}")
+    return f
+
+
+def whole_number(value: Any, what: str, low: int = 0) -> int:
+    """A whole number >= ``low`` (``3.0`` is accepted as 3; ``2.5``, a bool, None are not)."""
+    f = _real_or(value, what, f"a whole number >= {low}")
+    if f != int(f) or f < low:
+        raise InputError(f"{what} must be a whole number >= {low}, got {value!r}")
+    return int(f)
+
+
+def _real_or(value: Any, what: str, kind: str) -> float:
+    try:
+        return real_number(value, what)
+    except InputError:
+        raise InputError(f"{what} must be {kind}, got {value!r}") from None

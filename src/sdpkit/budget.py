@@ -28,6 +28,7 @@ from typing import Any
 
 from ._blas import blas_single_threaded
 from ._repr import notebook_repr
+from ._validate import positive_number
 from .diagnostics import HORIZON_PERIODS
 from .scoring import canonical_index
 from .table import Tidy
@@ -60,13 +61,7 @@ def parse_budget(budget: Any) -> dict[str, float]:
             key = canonical_index(k)
         except ValueError as exc:
             raise ValueError(f"{exc} (in the budget)") from None
-        try:
-            b = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"budget for {key} must be a number, got {v!r}") from None
-        if not (math.isfinite(b) and b > 0):
-            raise ValueError(f"budget for {key} must be a finite number > 0, got {v!r}")
-        out[key] = b
+        out[key] = positive_number(v, f"budget for {key}")
     return out
 
 

@@ -23,6 +23,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import scipy.linalg as sla
 
+from ._validate import real_number
+
 __all__ = [
     "Signal",
     "Step",
@@ -42,14 +44,7 @@ __all__ = [
 ]
 
 
-def _finite(x: Any, what: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a real number, got {x!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{what} must be finite, got {v}")
-    return v
+_finite = real_number
 
 
 class Signal:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import positive_number
 from ._ccode import Arith, CCode, arith_spec, c_double, check_name
 from ._linear import common_header
 
@@ -116,12 +117,7 @@ def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", 
     if impl is None or not hasattr(impl, "exprs"):
         raise ValueError("only nonlinear models from a model file (load_model) can be exported: "
                          "a Python callable has no symbolic right-hand side")
-    try:
-        Tv = float(T)
-    except (TypeError, ValueError):
-        raise ValueError(f"T must be a positive frame time in seconds, got {T!r}") from None
-    if not (np.isfinite(Tv) and Tv > 0):
-        raise ValueError(f"T must be a positive frame time in seconds, got {T!r}")
+    Tv = positive_number(T, "T")
     if a.kind != "double":  # the loop of sdpkit.precision.simulate_model, in rounded arithmetic
         from ._nlround import export_rounded
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import whole_number
 from ..systems import LTISystem
 
 # factor kinds (internal)
@@ -17,15 +18,7 @@ _NUM_QUAD, _NUM_LIN, _DEN_PAIR, _DEN_REAL = 0, 1, 2, 3
 
 
 def _count(v: Any, what: str) -> int:
-    if isinstance(v, bool) or v is None:
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}") from None
-    if not math.isfinite(f) or f != int(f) or f < 0:
-        raise ValueError(f"{what} must be a whole number >= 0, got {v!r}")
-    return int(f)
+    return whole_number(v, what, 0)
 
 
 def steady_state_target(system: LTISystem, T: float, tol: float = 1e-12) -> tuple[int, float, str]:

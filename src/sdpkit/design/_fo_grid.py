@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import check_size
+from .._validate import check_size, whole_number
 from ..methods import check_period
 
 #: points of the default grid (the report's 20 points, 0.035..0.7 of the Nyquist frequency)
@@ -33,13 +33,7 @@ def _num(text: str, what: str) -> float:
 
 
 def _int_count(text: Any, what: str) -> int:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: the point count {text!r} is not a whole number") from None
-    if not math.isfinite(v) or v != int(v) or v < 1:
-        raise ValueError(f"{what}: the point count must be a whole number >= 1, got {text!r}")
-    return int(v)
+    return whole_number(text, f"{what}: the point count", 1)
 
 
 def frequency_grid(spec: Any = None, T: float | None = None) -> np.ndarray:

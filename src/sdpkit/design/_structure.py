@@ -10,21 +10,12 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import whole_number
 from ..systems import LTISystem, pair_conjugates
 from .cascade import Cascade, steady_state_target
 
-
 # ---- the structure: cascade counts, constraint, gain rule -----------------------------------
-def _whole(v: Any, what: str, low: int = 0) -> int:
-    if isinstance(v, bool):
-        raise ValueError(f"{what} must be a whole number >= {low}, got {v!r}")
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a whole number >= {low}, got {v!r}") from None
-    if not math.isfinite(f) or f != int(f) or f < low:
-        raise ValueError(f"{what} must be a whole number >= {low}, got {v!r}")
-    return int(f)
+_whole = whole_number
 
 
 @dataclass(frozen=True, eq=False)

@@ -68,6 +68,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._repr import notebook_repr
+from .._validate import number_in
 from ..model import DiscreteModel
 from ..systems import LTISystem, pair_conjugates, zpk_to_ss
 from ._cascade_base import (
@@ -151,12 +152,7 @@ class Cascade:
             raise ValueError(f"complex_poles (NCP) must be even (complex poles come in pairs), got {ncp}")
         if ncp > npl:
             raise ValueError(f"complex_poles (NCP) = {ncp} exceeds poles (NP) = {npl}")
-        try:
-            r = float(self.radius)
-        except (TypeError, ValueError):
-            raise ValueError(f"pole_radius must be a number in (0, 1], got {self.radius!r}") from None
-        if not (math.isfinite(r) and 0 < r <= 1):
-            raise ValueError(f"pole_radius must lie in (0, 1], got {self.radius!r}")
+        r = number_in(self.radius, "pole_radius", 0, 1)
         if self.gain not in GAIN_RULES:
             raise ValueError(f"gain must be one of {', '.join(GAIN_RULES)}, got {self.gain!r}")
         m = int(self.integrators)

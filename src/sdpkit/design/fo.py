@@ -35,6 +35,7 @@ import numpy as np
 from .._blas import single_threaded_blas
 from .._progress import with_progress
 from .._repr import notebook_repr
+from .._validate import number_in, positive_number
 from ..methods import check_period
 from ..systems import as_system
 from ._fo_grid import DEFAULT_GRID_COUNT, _weights, frequency_grid
@@ -171,14 +172,7 @@ class FOOptions:
                         ("max_restarts", max_restarts), ("max_iter", max_iter)):
             put(name, v)
         for name in ("hop_scale", "gtol", "ftol"):
-            v = getattr(self, name)
-            try:
-                f = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be a number > 0, got {v!r}") from None
-            if not (math.isfinite(f) and f > 0):
-                raise ValueError(f"{name} must be a number > 0, got {v!r}")
-            put(name, f)
+            put(name, positive_number(getattr(self, name), name))
         if self.polish is not None:
             polish_key = str(self.polish).strip().lower().replace("-", "")
             if polish_key not in OPTIMIZERS:
@@ -189,13 +183,7 @@ class FOOptions:
         if self.init not in _INIT:
             raise ValueError(f"init must be one of {', '.join(_INIT)}, got {self.init!r}")
         if self.pole_radius is not None:
-            try:
-                r = float(self.pole_radius)
-            except (TypeError, ValueError):
-                raise ValueError(f"pole_radius must be a number in (0, 1], got {self.pole_radius!r}") from None
-            if not (math.isfinite(r) and 0 < r <= 1):
-                raise ValueError(f"pole_radius must lie in (0, 1], got {self.pole_radius!r}")
-            put("pole_radius", r)
+            put("pole_radius", number_in(self.pole_radius, "pole_radius", 0, 1))
         rng = self.rng
         if not (rng is None or isinstance(rng, np.random.Generator)
                 or (isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0)):

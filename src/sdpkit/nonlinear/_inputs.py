@@ -23,6 +23,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .._repr import notebook_repr
+from .._validate import real_number
 
 __all__ = [
     "Schedule",
@@ -37,14 +38,7 @@ __all__ = [
 ]
 
 
-def _finite(v, what: str) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} must be a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise ValueError(f"{what} must be finite, got {v!r}")
-    return f
+_finite = real_number
 
 
 class Schedule:

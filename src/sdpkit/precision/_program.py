@@ -12,13 +12,13 @@
 
 from __future__ import annotations
 
-import math
 import numbers
 from typing import Any, Sequence
 
 import numpy as np
 
 from .. import integration as integ
+from .._validate import positive_number
 from ..integration import PredictorCorrector, RungeKutta
 from . import _kernels as K
 
@@ -68,13 +68,7 @@ def matrix(name: str, M: Any, rows: int | None = None) -> np.ndarray:
 
 
 def positive(name: str, v: Any) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {v!r}") from None
-    if not (math.isfinite(f) and f > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-    return f
+    return positive_number(v, name)
 
 
 def steps(T: float, n_steps: Any, t_final: Any, n_states: int) -> int:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._repr import notebook_repr
+from .._validate import positive_number
 from ..codegen._ccode import CCode
 
 __all__ = ["Calibration", "RealtimeRun", "calibrate", "frame_stats", "run"]
@@ -173,12 +174,7 @@ def _maneuver_input(model: Any, T: float, n: int) -> np.ndarray | None:
 
 
 def _frames(duration: Any, frame_s: float, limit: int = 50_000_000) -> int:
-    try:
-        d = float(duration)
-    except (TypeError, ValueError):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}") from None
-    if not (math.isfinite(d) and d > 0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    d = positive_number(duration, "duration")
     n = round(d / frame_s)
     if n < 1:
         raise ValueError(f"duration {d} s is shorter than one frame ({frame_s} s)")
