@@ -19,7 +19,7 @@ import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-__all__ = ["TableReader", "MISSING"]
+__all__ = ["TableReader", "MISSING", "did_you_mean"]
 
 
 class _Missing:
@@ -29,6 +29,17 @@ class _Missing:
 
 #: "no default": the key is optional and absent means absent (the getter returns MISSING)
 MISSING: Any = _Missing()
+
+
+def did_you_mean(name: Any, valid: Iterable[str], label: str = "") -> str:
+    """`` (did you mean 'x'?)`` for the closest valid name (``label``: `` ('nme': did you
+    mean 'name'?)`` where several names are refused at once), or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
+    if not close:
+        return ""
+    return f" ({label!r}: did you mean {close[0]!r}?)" if label else f" (did you mean {close[0]!r}?)"
 
 
 def _is_number(v: Any) -> bool:
@@ -58,23 +69,33 @@ class TableReader:
     def only(self, valid: Iterable[str]) -> None:
         """Refuse keys outside ``valid``."""
         valid = set(valid)
-        unknown = set(self.table) - valid
+        unknown = sorted(set(self.table) - valid, key=str)
         if unknown:
-            raise self.fail("", f"unknown keys {sorted(unknown)}; valid keys: {sorted(valid)}")
+            hints = "".join(did_you_mean(k, valid, k if len(unknown) > 1 else "") for k in unknown)
+            raise self.fail("", f"unknown keys {unknown}{hints}; valid keys: {sorted(valid)}")
 
-    def _get(self, key: str, default: Any, required: bool | str) -> Any:
+    def _take(self, key: str, default: Any, required: bool | str) -> tuple[bool, Any]:
+        """``(True, value)`` for a key in the table, ``(False, default)`` for an absent
+        optional one; an absent required key is the error ``missing: WHAT``."""
         if key in self.table:
-            return self.table[key]
+            return True, self.table[key]
         if required:
             what = required if isinstance(required, str) else "a value"
             raise self.fail(key, f"missing: {what}")
-        return default
+        return False, default
+
+    def _checked(self, key: str, default: Any, required: bool | str, ok: Callable[[Any], bool],
+                 problem: Callable[[Any], str]) -> Any:
+        present, v = self._take(key, default, required)
+        if present and not ok(v):
+            raise self.fail(key, problem(v))
+        return v
 
     def number(self, key: str, *, lo: float | None = None, hi: float | None = None, positive: bool = False,
                default: Any = MISSING, required: bool | str = False) -> Any:
         """A finite number (``positive``: > 0; ``lo``/``hi``: inclusive bounds)."""
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
+        present, v = self._take(key, default, required)
+        if not present:
             return v
         if not _is_number(v) or not math.isfinite(float(v)):
             raise self.fail(key, f"must be a finite number, got {v!r}")
@@ -83,8 +104,8 @@ class TableReader:
     def integer(self, key: str, *, lo: int | None = None, hi: int | None = None, default: Any = MISSING,
                 required: bool | str = False) -> Any:
         """A whole number (an integer in the file) within ``lo..hi``."""
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
+        present, v = self._take(key, default, required)
+        if not present:
             return v
         if not isinstance(v, int) or isinstance(v, bool):
             raise self.fail(key, f"must be an integer, got {v!r}")
@@ -100,46 +121,34 @@ class TableReader:
         return v
 
     def boolean(self, key: str, *, default: Any = MISSING, required: bool | str = False) -> Any:
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
-            return v
-        if not isinstance(v, bool):
-            raise self.fail(key, f"must be true or false, got {v!r}")
-        return v
+        return self._checked(key, default, required, lambda v: isinstance(v, bool),
+                             lambda v: f"must be true or false, got {v!r}")
 
     def choice(self, key: str, valid: Iterable[str], *, default: Any = MISSING, required: bool | str = False) -> Any:
         """One of the strings ``valid``."""
         valid = list(valid)
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
-            return v
-        if v not in valid:
-            raise self.fail(key, f"must be one of {valid}, got {v!r}")
-        return v
+        return self._checked(key, default, required, lambda v: isinstance(v, str) and v in valid,
+                             lambda v: f"must be one of {valid}, got {v!r}{did_you_mean(v, valid)}")
 
     def string(self, key: str, *, default: Any = MISSING, required: bool | str = False, what: str = "a name") -> Any:
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
-            return v
-        if not isinstance(v, str):
-            raise self.fail(key, f"must be {what} (a string), got {v!r}")
-        return v
+        return self._checked(key, default, required, lambda v: isinstance(v, str),
+                             lambda v: f"must be {what} (a string), got {v!r}")
 
-    def _list(self, key: str, default: Any, required: bool | str, most: int, what: str) -> Any:
-        v = self._get(key, default, required)
-        if v is default and key not in self.table:
-            return v
+    def _list(self, key: str, default: Any, required: bool | str, most: int, what: str) -> tuple[bool, Any]:
+        present, v = self._take(key, default, required)
+        if not present:
+            return False, v
         if not isinstance(v, list) or not v:
             raise self.fail(key, f"must be a non-empty list of {what}, got {v!r}")
         if len(v) > most:
             raise self.fail(key, f"has {len(v)} entries; at most {most} are supported")
-        return v
+        return True, v
 
     def strings(self, key: str, *, default: Any = MISSING, required: bool | str = False, most: int = 1000,
                 what: str = "names") -> Any:
         """A non-empty list of strings."""
-        v = self._list(key, default, required, most, what)
-        if v is default and key not in self.table:
+        present, v = self._list(key, default, required, most, what)
+        if not present:
             return v
         if not all(isinstance(x, str) for x in v):
             raise self.fail(key, f"must be a non-empty list of {what}, got {v!r}")
@@ -149,8 +158,8 @@ class TableReader:
                 hi: float | None = None, default: Any = MISSING, required: bool | str = False, most: int = 100_000,
                 what: str = "numbers") -> Any:
         """A non-empty list of finite numbers (``integer``: whole numbers) within the bounds."""
-        v = self._list(key, default, required, most, what)
-        if v is default and key not in self.table:
+        present, v = self._list(key, default, required, most, what)
+        if not present:
             return v
         for x in v:
             ok = (isinstance(x, int) and not isinstance(x, bool)) if integer else (_is_number(x) and math.isfinite(x))

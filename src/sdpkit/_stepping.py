@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from . import integration as integ
+from ._frozen import freeze
 from ._repr import notebook_repr
 from .integration._linear import rk_linear_maps
 from .signals import Signal
@@ -59,12 +60,7 @@ class SimState:
     diverged: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("x", "xs", "fs"):
-            v = getattr(self, name)
-            if v is not None:
-                a = np.array(v, dtype=float)
-                a.setflags(write=False)
-                object.__setattr__(self, name, a)
+        freeze(self, ("x", "xs", "fs"), float)
 
     @property
     def t(self) -> float:

@@ -32,6 +32,7 @@ from ._derived import (
     sos_eval,
     zpk_sections,
 )
+from ._frozen import StateSpaceShape, freeze
 from ._repr import notebook_repr
 from ._zeros import ss_eval, zpk_eval
 from .systems import LTISystem
@@ -92,7 +93,7 @@ def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class DiscreteModel:
+class DiscreteModel(StateSpaceShape):
     """A discrete-time simulation model of a continuous system at sampling period ``T``.
 
     Attributes
@@ -155,12 +156,7 @@ class DiscreteModel:
             self._adopt(z, p, k, chk)
         elif self.poles is None:
             object.__setattr__(self, "poles", np.linalg.eigvals(self.A))
-        for k in ("zeros", "poles"):
-            v = getattr(self, k)
-            if v is not None:
-                v = np.array(v, dtype=complex)
-                v.setflags(write=False)
-                object.__setattr__(self, k, v)
+        freeze(self, ("zeros", "poles"), complex)
         object.__setattr__(self, "options", dict(self.options))
         object.__setattr__(self, "info", dict(self.info))
 
@@ -172,21 +168,9 @@ class DiscreteModel:
         object.__setattr__(self, "_check", check)
         self.__dict__.pop("sos", None)
         self.__dict__.pop("sos_check", None)
-        for k in ("zeros", "poles"):
-            v = getattr(self, k)
-            if v is not None:
-                v = np.array(v, dtype=complex)
-                v.setflags(write=False)
-                object.__setattr__(self, k, v)
+        freeze(self, ("zeros", "poles"), complex)
 
-    # ---- shape and stability ------------------------------------------------------
-    @property
-    def order(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def is_siso(self) -> bool:
-        return self.B.shape[1] == 1 and self.C.shape[0] == 1
+    # ---- shape (order, n_inputs, n_outputs, is_siso: StateSpaceShape) and stability --
 
     @property
     def spectral_radius(self) -> float:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._frozen import StateSpaceShape, freeze
 from ._realization import pair_conjugates, zpk_to_ss
 from ._repr import notebook_repr
 from .diagnostics import StabilityWarning as _StabilityWarning
@@ -79,7 +80,7 @@ def _as_matrix(x: Any, what: str, shape: tuple[int | None, int | None]) -> np.nd
 
 @notebook_repr
 @dataclass(frozen=True, eq=False)
-class LTISystem:
+class LTISystem(StateSpaceShape):
     """A continuous linear time-invariant system.
 
     Attributes
@@ -109,30 +110,9 @@ class LTISystem:
     output_delay: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for k in ("A", "B", "C", "D", "zeros", "poles", "input_delay", "output_delay"):
-            v = getattr(self, k)
-            if v is not None:
-                v = np.array(v)
-                v.setflags(write=False)
-                object.__setattr__(self, k, v)
+        freeze(self, ("A", "B", "C", "D", "zeros", "poles", "input_delay", "output_delay"))
 
-    # ---- shape ------------------------------------------------------------------
-    @property
-    def order(self) -> int:
-        """Number of states."""
-        return self.A.shape[0]
-
-    @property
-    def n_inputs(self) -> int:
-        return self.B.shape[1]
-
-    @property
-    def n_outputs(self) -> int:
-        return self.C.shape[0]
-
-    @property
-    def is_siso(self) -> bool:
-        return self.n_inputs == 1 and self.n_outputs == 1
+    # ---- shape: order, n_inputs, n_outputs, is_siso (StateSpaceShape) ---------------
 
     def _require_siso(self, what: str) -> None:
         if not self.is_siso:

@@ -366,6 +366,16 @@ def simulate_fixed(model: Any, fmt: Any, u_words: Any, T: float, n_steps: int, *
             out.append(add(x[i], mul(gT, acc)))
         return out
 
+    def predict(k: int) -> list:
+        """The explicit (predictor) formula: past states by ``pa``, derivatives by ``pc``."""
+        xp = []
+        for i in range(nx):
+            d = mul(pc[0], F[0][i])
+            for q in range(1, len(pc)):
+                d = add(d, mul(pc[q], F[q][i]))
+            xp.append(add(comb(pa, k, i), d))
+        return xp
+
     for k in range(n_steps):
         x, u = X[k], U[k]
         fb = list(f(x, u, 0.0, ops))
@@ -381,19 +391,9 @@ def simulate_fixed(model: Any, fmt: Any, u_words: Any, T: float, n_steps: int, *
         elif k < n_start:
             xn = [add(x[i], mul(Tq, fb[i])) for i in range(nx)]
         elif kind == 0:
-            xn = []
-            for i in range(nx):
-                d = mul(pc[0], F[0][i])
-                for q in range(1, len(pc)):
-                    d = add(d, mul(pc[q], F[q][i]))
-                xn.append(add(comb(pa, k, i), d))
+            xn = predict(k)
         else:
-            xp = []
-            for i in range(nx):
-                d = mul(pc[0], F[0][i])
-                for q in range(1, len(pc)):
-                    d = add(d, mul(pc[q], F[q][i]))
-                xp.append(add(comb(pa, k, i), d))
+            xp = predict(k)
             xs = f(xp, u, 0.0, ops)
             xn = []
             for i in range(nx):

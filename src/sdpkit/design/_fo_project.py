@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -161,17 +161,9 @@ def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
         raise ctx.error(where, str(exc)) from None
     in_labels = [s.label for s in inputs]
     cols = ["model"] + [f"{idx} ({inp})" for inp in in_labels for idx in indices]
-    td_rows = []
-    for label, _ in models:
-        row = [label]
-        for inp in in_labels:
-            rr = next(x for x in recs if x.label == label and x.input == inp)
-            row += [rr.errors[idx] for idx in indices]
-        td_rows.append(tuple(row))
-    td_table = Table(tuple(cols), td_rows, caption=f"time-domain errors at T = {T:g} s against the exact response "
+    td_table = Table(tuple(cols), _error_rows(models, recs, in_labels, indices), caption=f"time-domain errors at T = {T:g} s against the exact response "
                                                    f"(0..{t_final:g} s)", export="fo_time_errors")
-    records = [{"method": x.label, "T": x.T, "input": x.input, "index": idx, "value": x.errors[idx],
-                "stable": x.stable} for x in recs for idx in indices]
+    records = _records(recs, indices)
 
     # ---- designed at T, run at T' (Fig. 1-6) ----
     off_tables, off_figs, off_data = [], [], {}
@@ -194,14 +186,7 @@ def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
             orec = compare_responses(sys, mods, inputs, t_final, indices)
         except ValueError as exc:
             raise ctx.error(where, f"run_at {T2:g}: {exc}") from None
-        rows2 = []
-        for label, _ in mods:
-            row = [label]
-            for inp in in_labels:
-                rr = next(x for x in orec if x.label == label and x.input == inp)
-                row += [rr.errors[idx] for idx in indices]
-            rows2.append(tuple(row))
-        off_tables.append(Table(tuple(cols), rows2, caption=(
+        off_tables.append(Table(tuple(cols), _error_rows(mods, orec, in_labels, indices), caption=(
             f"the coefficients designed at T = {T:g} s run as a difference equation at T = {T2:g} s, against a "
             f"design at {T2:g} s (radius r^(T'/T), the same continuous decay rate) and Tustin (exact reference at "
             f"the {T2:g} s instants)")))
@@ -210,8 +195,7 @@ def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
             [x for x in orec if x.input == first], f"designed at T = {T:g} s, run at T = {T2:g} s ({first})"),
             f"report Fig. 1-6: error against the exact response, input {first}"))
         off_data[f"{T2:g}"] = [{"model": x.label, "input": x.input, **x.errors} for x in orec]
-        records += [{"method": x.label, "T": x.T, "input": x.input, "index": idx, "value": x.errors[idx],
-                     "stable": x.stable} for x in orec for idx in indices]
+        records += _records(orec, indices)
 
     # ---- figures ----
     figs = [FigureItem("fo_bode", plots.plot_fo_bode(sys, models, grid, title=f"FO models at T = {T:g} s"),
@@ -272,3 +256,20 @@ def _fo_answer(sys, T, ferr_rows, recs, in_labels, indices, designs) -> Answer:
                     caption=f"frequency-domain error E over the design grid and time-domain {idx.upper()} at T = {T:g} s"),
         flagged=tuple(f"{lab}: unstable model (its errors are not compared)" for lab in sorted(unstable)),
         kind="FO design (frequency-domain optimal)")
+
+
+def _error_rows(models: list, recs: list, in_labels: list[str], indices: Sequence[str]) -> list[tuple]:
+    """One row per model: its label, then each index on each input (the records' values)."""
+    rows = []
+    for label, _ in models:
+        row: list[Any] = [label]
+        for inp in in_labels:
+            rr = next(x for x in recs if x.label == label and x.input == inp)
+            row += [rr.errors[idx] for idx in indices]
+        rows.append(tuple(row))
+    return rows
+
+
+def _records(recs: list, indices: Sequence[str]) -> list[dict[str, Any]]:
+    return [{"method": x.label, "T": x.T, "input": x.input, "index": idx, "value": x.errors[idx],
+             "stable": x.stable} for x in recs for idx in indices]

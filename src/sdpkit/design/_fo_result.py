@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._frozen import delegate, freeze
 from .._repr import notebook_repr
 from ..methods import check_period
 from ..model import DiscreteModel
@@ -69,24 +70,11 @@ class FOResult:
     gradient_norm: float = 0.0
 
     def __post_init__(self) -> None:
-        for k in ("params", "zeros", "poles", "grid", "weights"):
-            v = np.array(getattr(self, k))
-            v.setflags(write=False)
-            object.__setattr__(self, k, v)
+        freeze(self, ("params", "zeros", "poles", "grid", "weights"))
 
-    @property
-    def num(self) -> np.ndarray:
-        """Numerator in descending powers of z (padded to the length of ``den``)."""
-        return self.model.num
-
-    @property
-    def den(self) -> np.ndarray:
-        """Denominator in descending powers of z, ``den[0] == 1``."""
-        return self.model.den
-
-    @property
-    def spectral_radius(self) -> float:
-        return self.model.spectral_radius
+    num = delegate("model.num", "Numerator in descending powers of z (padded to the length of ``den``).")
+    den = delegate("model.den", "Denominator in descending powers of z, ``den[0] == 1``.")
+    spectral_radius = delegate("model.spectral_radius")
 
     def at_period(self, T: float) -> DiscreteModel:
         """The same difference equation run at frame time ``T`` (see :func:`at_period`)."""

@@ -9,6 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._frozen import delegate, freeze
 from .._repr import notebook_repr
 from ..model import DiscreteModel
 from ..scoring import Scores, canonical_index
@@ -68,38 +69,20 @@ class TDDesign:
     linear: bool
 
     def __post_init__(self) -> None:
-        for k in ("params", "numerator"):
-            v = np.array(getattr(self, k), dtype=float)
-            v.setflags(write=False)
-            object.__setattr__(self, k, v)
+        freeze(self, ("params", "numerator"), float)
         object.__setattr__(self, "errors", {k: Scores(v) for k, v in self.errors.items()})
 
-    @property
-    def num(self) -> np.ndarray:
-        """Numerator in descending powers of z (as :attr:`DiscreteModel.num`)."""
-        return self.model.num
-
-    @property
-    def den(self) -> np.ndarray:
-        """Denominator in descending powers of z, ``den[0] = 1``."""
-        return self.model.den
+    num = delegate("model.num", "Numerator in descending powers of z (as :attr:`DiscreteModel.num`).")
+    den = delegate("model.den", "Denominator in descending powers of z, ``den[0] = 1``.")
 
     @property
     def gain(self) -> float:
         """The gain ``A`` of eq. 1-2 (the leading numerator coefficient in ``z^-1``)."""
         return float(self.numerator[0])
 
-    @property
-    def poles(self) -> np.ndarray:
-        return self.model.poles
-
-    @property
-    def zeros(self) -> np.ndarray:
-        return self.model.zeros
-
-    @property
-    def spectral_radius(self) -> float:
-        return self.model.spectral_radius
+    poles = delegate("model.poles")
+    zeros = delegate("model.zeros")
+    spectral_radius = delegate("model.spectral_radius")
 
     @property
     def coefficients(self) -> dict[str, Any]:
@@ -178,37 +161,15 @@ class TDResult(Tidy):
     def design(self) -> TDDesign:
         return self.weighted if self.weighted is not None else self.prototypes[0]
 
-    @property
-    def cascade(self) -> Cascade:
-        return self.design.cascade
-
-    @property
-    def model(self) -> DiscreteModel:
-        return self.design.model
-
-    @property
-    def num(self) -> np.ndarray:
-        return self.design.num
-
-    @property
-    def den(self) -> np.ndarray:
-        return self.design.den
-
-    @property
-    def gain(self) -> float:
-        return self.design.gain
-
-    @property
-    def max_error(self) -> float:
-        return self.design.max_error
-
-    @property
-    def l1_error(self) -> float:
-        return self.design.l1_error
-
-    @property
-    def l2_error(self) -> float:
-        return self.design.l2_error
+    # the chosen design's (:attr:`design`) model, coefficients and errors
+    cascade = delegate("design.cascade")
+    model = delegate("design.model")
+    num = delegate("design.num")
+    den = delegate("design.den")
+    gain = delegate("design.gain")
+    max_error = delegate("design.max_error")
+    l1_error = delegate("design.l1_error")
+    l2_error = delegate("design.l2_error")
 
     @property
     def class_labels(self) -> tuple[str, ...]:

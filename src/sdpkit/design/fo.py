@@ -362,23 +362,20 @@ def _fo(system: Any, T: float, zeros: Any, poles: Any, complex_poles: Any, o: FO
             # E is a sum of squares: where the quasi-Newton polish stalls (nearly exact or
             # nearly singular fits), a Gauss-Newton trust-region polish usually finishes it
             # (in turn with L-BFGS-B while trf runs out of evaluations, a few rounds)
+            alternate = [("trf", {"max_iter": 50 * P, "residuals": obj.residuals}), (polish_key, {"max_iter": max_iter})]
+            done = False
             for _ in range(POLISH_ROUNDS):
-                pres = minimize(obj, bth, cascade.bounds, "trf", max_iter=50 * P, gtol=gtol, ftol=ftol,
-                                residuals=obj.residuals)
-                polished.append(pres)
-                pth = cascade.clip(pres.x)
-                pE = obj.cost(pth)
-                if pE <= bE:
-                    bE, bth = pE, pth
-                if pres.converged:
-                    break
-                pres = minimize(obj, bth, cascade.bounds, polish_key, max_iter=max_iter, gtol=gtol, ftol=ftol)
-                polished.append(pres)
-                pth = cascade.clip(pres.x)
-                pE = obj.cost(pth)
-                if pE <= bE:
-                    bE, bth = pE, pth
-                if pres.converged:
+                for key, kw in alternate:
+                    pres = minimize(obj, bth, cascade.bounds, key, gtol=gtol, ftol=ftol, **kw)
+                    polished.append(pres)
+                    pth = cascade.clip(pres.x)
+                    pE = obj.cost(pth)
+                    if pE <= bE:
+                        bE, bth = pE, pth
+                    if pres.converged:
+                        done = True
+                        break
+                if done:
                     break
     x, E = cascade.canonical(bth), bE
     pg = _projected_gradient(obj, cascade, x) / obj.scale

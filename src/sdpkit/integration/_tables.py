@@ -70,9 +70,18 @@ def _order_of(alpha, beta, tol: float = 0.0, top: int = 12) -> tuple[int, Fr | f
     return p, Fr(0)  # pragma: no cover - no formula here is exact to order 12
 
 
+class _WithHistory:
+    """What a method with a history derives from its ``past_states`` and ``past_derivatives``."""
+
+    @property
+    def startup_steps(self) -> int:
+        """Frames before the formula has its history: max(past states, past derivatives)."""
+        return max(self.past_states, self.past_derivatives, 0)  # type: ignore[attr-defined]
+
+
 @notebook_repr
 @dataclass(frozen=True)
-class Multistep:
+class Multistep(_WithHistory):
     """``x(k+1) = sum alpha_i x(k+1-i) + T sum beta_i f(k+1-i)`` (see the module docs)."""
 
     name: str
@@ -113,11 +122,6 @@ class Multistep:
         return len(self.beta) - 2
 
     @property
-    def startup_steps(self) -> int:
-        """Frames before the formula has its history: max(past states, past derivatives)."""
-        return max(self.past_states, self.past_derivatives, 0)
-
-    @property
     def evaluations(self) -> int:
         return 1
 
@@ -131,7 +135,7 @@ class Multistep:
 
 @notebook_repr
 @dataclass(frozen=True)
-class PredictorCorrector:
+class PredictorCorrector(_WithHistory):
     """An explicit ``predictor`` and an implicit ``corrector`` run as PECE."""
 
     name: str
@@ -166,10 +170,6 @@ class PredictorCorrector:
     @property
     def past_derivatives(self) -> int:
         return max(self.predictor.past_derivatives, self.corrector.past_derivatives)
-
-    @property
-    def startup_steps(self) -> int:
-        return max(self.past_states, self.past_derivatives, 0)
 
     @property
     def evaluations(self) -> int:

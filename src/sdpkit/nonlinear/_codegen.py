@@ -23,16 +23,15 @@ Compiled kernel sets are memoized per process by the hash of their source.
 
 from __future__ import annotations
 
-import hashlib
 import inspect
 import math
-import sys
 import textwrap
 import types
 from typing import Callable
 
 import numpy as np
 
+from .._jitcache import source_hash
 from . import _loops
 
 __all__ = ["Kernels", "kernels_from_source", "kernels_from_function"]
@@ -59,16 +58,6 @@ def _template_source() -> str:
     return "\n\n".join(parts)
 
 
-def _hash(*texts: str) -> str:
-    import numba
-
-    h = hashlib.sha256()
-    for t in (*texts, numba.__version__, np.__version__, sys.version):
-        h.update(t.encode("utf-8"))
-        h.update(b"\0")
-    return h.hexdigest()[:20]
-
-
 def _module_source(rhs_src: str, cache: bool) -> str:
     deco = f"@njit(cache={cache}, error_model='numpy')"
     lines = [
@@ -88,7 +77,7 @@ def _module_source(rhs_src: str, cache: bool) -> str:
 
 def kernels_from_source(rhs_src: str, *, jit: bool = True, cache: bool = True) -> Kernels:
     """Compile ``rhs_src`` (source of ``def rhs(X_, U_, P_, OUT_): ...``) with the loops."""
-    key = _hash(rhs_src, _template_source(), f"jit={jit}")
+    key = source_hash(rhs_src, _template_source(), f"jit={jit}")
     if key in _MEMO:
         return _MEMO[key]
     if not jit:

@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .._frozen import freeze
 from .._repr import notebook_repr
 from ..integration import resolve_startup, startup_code
 from ._inputs import Maneuver
@@ -38,10 +39,7 @@ class Performance:
     reason: str = ""
 
     def __post_init__(self):
-        for k in ("J", "dynamic_range"):
-            a = np.array(getattr(self, k), dtype=float)
-            a.setflags(write=False)
-            object.__setattr__(self, k, a)
+        freeze(self, ("J", "dynamic_range"), float)
 
     @property
     def relative(self) -> np.ndarray:

@@ -338,26 +338,28 @@ def _from_exprs(exprs, sx, su, sp_, model, man, tf, sp, feedback=None):
     csym = {s: j for j, (s, _) in enumerate(repl)}
     names.update({s: f"C_[{j}]" for s, j in csym.items()})
     pr = _Printer(names)
-    cse_lines, cse_ops, cse_deps = [], [], []
-    for _s, e in repl:
-        cse_lines.append(pr.expr(e))
-        cse_ops.append(dict(pr.count))
-        d = set()
+    cse_lines: list[str] = []
+    cse_ops: list[dict] = []
+    cse_deps: list[frozenset] = []
+
+    def needs(e) -> frozenset:
+        """The common subexpressions ``e`` reads, directly or through another."""
+        d: set[int] = set()
         for f in e.free_symbols:
             if f in csym:
                 d.add(csym[f])
                 d |= cse_deps[csym[f]]
-        cse_deps.append(frozenset(d))
+        return frozenset(d)
+
+    for _s, e in repl:
+        cse_lines.append(pr.expr(e))
+        cse_ops.append(dict(pr.count))
+        cse_deps.append(needs(e))
     out_lines, st_ops, deps = [], [], []
     for e in red:
         out_lines.append(pr.expr(sp.Float(e) if e.is_number else e))
         st_ops.append(dict(pr.count))
-        d = set()
-        for f in e.free_symbols:
-            if f in csym:
-                d.add(csym[f])
-                d |= cse_deps[csym[f]]
-        deps.append(frozenset(d))
+        deps.append(needs(e))
     states = tuple(model.states)
     inputs = tuple(model.inputs)
     pvec = np.array(model.parameter_vector, dtype=float)

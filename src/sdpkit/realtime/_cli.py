@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -57,15 +58,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         else:
             u = input_from_cli(kind, amplitude, frequency)
         if do_calibrate:
-            cal = realtime.calibrate(code, u, margin=margin, rt=not no_rt, priority=priority)
-            s = cal.summary()
-            if out is not None:
-                from ..report import write_report
-                from ._report import calibration_section
+            from ._report import calibration_section
 
-                write_report(out, f"Real-time calibration of {code.name}", [calibration_section(cal)])
-            if json_out:
-                emit_json(s)
+            cal = realtime.calibrate(code, u, margin=margin, rt=not no_rt, priority=priority)
+            s = _report_or_json(cal, out, f"Real-time calibration of {code.name}", calibration_section, json_out)
+            if s is None:
                 return
             typer.echo(f"{code.name} ({code.arith.label}): compute p50 {s['compute_p50_us']:.3f} us, "
                        f"p99.9 {s['compute_p999_us']:.3f} us back to back, {s['cold_compute_p999_us']:.3f} us after a sleep; "
@@ -79,15 +76,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             for n in cal.notes:
                 typer.echo(f"note: {n}")
             return
-        r = realtime.run(code, u, duration, frame=frame, rt=not no_rt, priority=priority)
-        s = r.summary()
-        if out is not None:
-            from ..report import write_report
-            from ._report import run_section
+        from ._report import run_section
 
-            write_report(out, f"Real-time run of {code.name}", [run_section(r)])
-        if json_out:
-            emit_json(s)
+        r = realtime.run(code, u, duration, frame=frame, rt=not no_rt, priority=priority)
+        s = _report_or_json(r, out, f"Real-time run of {code.name}", run_section, json_out)
+        if s is None:
             return
         typer.echo(f"{r.name} ({r.arith}): {r.frames} frames at {s['frame_rate_hz']:g} Hz, {r.overruns} overruns")
         typer.echo(f"compute us: p50 {s['compute_p50_us']:.3f}  p99 {s['compute_p99_us']:.3f}  "
@@ -96,3 +89,17 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         typer.echo(f"SCHED_FIFO: {'yes' if r.sched_fifo else 'no'}, memory locked: {'yes' if r.mlocked else 'no'}")
         for n in r.notes:
             typer.echo(f"note: {n}")
+
+
+def _report_or_json(result: Any, out: Path | None, title: str, section: Any, json_out: bool) -> dict | None:
+    """Write the report of ``result`` into ``out`` (if given); print its summary as JSON and
+    return None with ``--json``, else return the summary for the text lines."""
+    s = result.summary()
+    if out is not None:
+        from ..report import write_report
+
+        write_report(out, title, [section(result)])
+    if json_out:
+        emit_json(s)
+        return None
+    return s
