@@ -28,7 +28,6 @@ import numpy as np
 
 from . import integration as integ
 from ._repr import notebook_repr
-from .integration._linear import rk_linear_maps
 from .signals import Signal
 
 __all__ = ["SimState", "Stepper", "simulate_model"]
@@ -181,67 +180,36 @@ def initial_state(model, x0: Any, startup: Any, u0: np.ndarray | None) -> SimSta
                     fs=np.zeros((0, lay.n)))
 
 
-def _history_state(model, st: SimState, u_k: np.ndarray) -> SimState:
-    """The model state at sample ``st.k`` from a finished (or a zero/repeat) history."""
-    lay = model.history
-    A, B, _C, _D = _plant(model)
-    P, Q = lay.past_states, lay.past_derivatives
-    T = model.T
+def _history_state(model, st: SimState, u_k: np.ndarray, maps=None) -> SimState:
+    """The model state at sample ``st.k`` from a finished (or a zero/repeat) history
+    (compiled: :func:`sdpkit._startup_kernels.build_state`, the exported C's arithmetic)."""
+    from ._startup_kernels import build_state, maps_of
+
+    maps = maps or maps_of(model, st.startup)
     xs, fs = np.asarray(st.xs), np.asarray(st.fs)
-    x0 = xs[-1]
-    if st.startup in ("zero", "repeat") and st.k == 0:
-        f0 = np.zeros(lay.n) if st.startup == "zero" else A @ x0 + B @ u_k
-        past_x = [x0 - j * T * f0 for j in range(1, P + 1)]
-        past_f = [f0] * Q
-        xd = lay.state(np.vstack([x0, *past_x]) if P else x0, np.array(past_f).reshape(-1), u_k)
-        return SimState("state", xd, 0, T, model.method, st.startup)
-    k = st.k
-    # xs rows are x(0..k), fs rows f(0..k-1): history [x(k), x(k-1), ...], [f(k-1), ...]
-    past_x = [xs[k - j] if k - j >= 0 else xs[0] for j in range(P + 1)]
-    past_f = [fs[k - j] if k - j >= 0 else np.zeros(lay.n) for j in range(1, Q + 1)]
-    xd = lay.state(np.vstack(past_x), np.array(past_f).reshape(-1), u_k)
-    return SimState("state", xd, k, T, model.method, st.startup)
+    xd = build_state(maps, st.startup, xs[:, :, None], fs[:, :, None], st.k, np.asarray(u_k, float).reshape(-1, 1))
+    return SimState("state", xd[:, 0], st.k, model.T, model.method, st.startup)
 
 
-def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs):
-    """Run self-start frames from ``st`` over the samples available; returns (Y, X, st, used)."""
+def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, maps=None):
+    """Run self-start frames from ``st`` over the samples available; returns (Y, st, used)
+    (compiled: :func:`sdpkit._startup_kernels.run_frames`, the exported C's arithmetic)."""
+    from ._startup_kernels import maps_of, run_frames
+
     lay = model.history
-    A, B, C, D = _plant(model)
-    H = lay.startup_steps
-    T = model.T
-    xs = [r for r in np.asarray(st.xs)]
-    fs = [r for r in np.asarray(st.fs)]
-    ys = []
-    used = 0
-    rk = None
-    if st.startup == "rk4":
-        rk4 = integ.REGISTRY["rk4"]
-        assert isinstance(rk4, integ.RungeKutta)
-        Phi, gammas = rk_linear_maps(A, B, T, rk4)
-        rk = (Phi, gammas)
-    while st.k + used < H and used < U.shape[0]:
-        uk = U[used]
-        x = xs[-1]
-        ys.append(C @ x + D @ uk)
-        fs.append(A @ x + B @ uk)
-        if rk is not None:
-            Phi, gammas = rk
-            xn = Phi @ x
-            for c, G in gammas:
-                uc = uk if sigs is None or c == 0 else _at(sigs, np.array([t[used] + c * T]))[0]
-                xn = xn + G @ uc
-        else:
-            xn = x + T * fs[-1]
-        xs.append(xn)
-        used += 1
-    k = st.k + used
-    from .kernels import LIMIT
-
-    bad = not all(np.all(np.isfinite(v)) and np.all(np.abs(v) <= LIMIT) for v in xs)
-    new = SimState("startup", st.x, k, T, model.method, st.startup, xs=np.array(xs), fs=np.array(fs).reshape(-1, lay.n),
-                   diverged=bad)
-    Y = np.array(ys).reshape(used, C.shape[0])
-    return Y, new, used
+    maps = maps or maps_of(model, st.startup)
+    used = int(max(0, min(lay.startup_steps - st.k, U.shape[0])))
+    xs, fs = np.asarray(st.xs), np.asarray(st.fs).reshape(-1, lay.n)
+    Uf = U[:used, :, None]
+    Ust = None
+    if sigs is not None and maps.rk and any(c != 0 for c in maps.cs):
+        Ust = np.empty((used, len(maps.cs), U.shape[1], 1))
+        for g, c in enumerate(maps.cs):
+            Ust[:, g, :, 0] = U[:used] if c == 0 else _at(sigs, t[:used] + c * model.T)
+    Y, XS, FS, bad = run_frames(maps, xs[-1].reshape(-1, 1), Uf, Ust)
+    new = SimState("startup", st.x, st.k + used, model.T, model.method, st.startup,
+                   xs=np.concatenate([xs, XS[:, :, 0]]), fs=np.concatenate([fs, FS[:, :, 0]]), diverged=bool(bad[0]))
+    return Y[:, :, 0], new, used
 
 
 # ------------------------------------------------------------------ the engine
@@ -278,9 +246,12 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
     bad = None
     done = 0
     if st.kind == "startup":
+        from ._startup_kernels import maps_of
+
         lay = model.history
+        maps = maps_of(model, st.startup)  # once for the frames and the state built after them
         if st.startup in ("rk4", "euler"):
-            Y0, st, used = _startup_steps(model, st, U, t, sigs)
+            Y0, st, used = _startup_steps(model, st, U, t, sigs, maps)
             if used:
                 Ys.append(Y0)
                 if keep_states:
@@ -291,7 +262,7 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
             if st.diverged:
                 bad = st.k
         if bad is None and done < N:
-            st = _history_state(model, st, U[done])
+            st = _history_state(model, st, U[done], maps)
     if bad is None and done < N:
         rest = U[done:]
         if st.kind == "sos":

@@ -141,6 +141,8 @@ def _start(models, U: np.ndarray, x0s, startup, states):
     and plant states (``starts[lane] = (Y, X)``). Lanes of one model from one initial state
     share one state object (no per-lane work).
     """
+    from ._startup_kernels import maps_of
+
     b, N = U.shape[2], U.shape[0]
     sts: list = []
     starts: dict = {}
@@ -159,17 +161,66 @@ def _start(models, U: np.ndarray, x0s, startup, states):
         if st.kind == "startup":
             used = 0
             Ul = U[:, :, lane]
+            mp = maps_of(model, st.startup)
             if st.startup in ("rk4", "euler"):
                 t = (st.k + np.arange(N)) * model.T
-                Yl, st, used = _startup_steps(model, st, Ul, t, None)
+                Yl, st, used = _startup_steps(model, st, Ul, t, None, mp)
                 Xl = np.full((used, model.order), np.nan)
                 Xl[:, :model.history.n] = np.asarray(st.xs)[st.k - used:st.k]
                 starts[lane] = (Yl, Xl)
             if not st.diverged and used < N:
-                st = _history_state(model, st, Ul[used])
+                st = _history_state(model, st, Ul[used], mp)
             done = used
         sts.append(st)
     return sts, starts, done
+
+
+def _startup_lanes(models, U: np.ndarray, x0s, su: str, Y: np.ndarray, X, bad: np.ndarray, special: dict):
+    """Every lane from a plant state x(0) through its model's start-up, compiled over the
+    lanes of each model (:mod:`sdpkit._startup_kernels`; one-by-one runs the same kernel on
+    one lane). Fills the start-up frames of ``Y``/``X``, marks lanes that diverged in
+    ``bad``/``special`` (as one by one: at the end of the start-up); returns ``(X0 (order,
+    b), done)``, X0 None when the start-up outlasts the samples (every lane then special)."""
+    from ._startup_kernels import build_state, maps_of, run_frames
+
+    model = models[0]
+    lay = model.history
+    N, m, b = U.shape
+    H = lay.startup_steps if su in ("rk4", "euler") else 0
+    F = min(H, N)
+    sts0 = {}
+    for lane, x in enumerate(x0s):  # checked and read once per distinct x0
+        if id(x) not in sts0:
+            sts0[id(x)] = initial_state(models[lane], x, su, None)
+    XP = np.stack([np.asarray(sts0[id(x)].xs, dtype=float)[0] for x in x0s], axis=1)
+    X0 = np.empty((model.order, b)) if F < N else None
+    groups: dict = {}
+    for lane, md in enumerate(models):
+        groups.setdefault(id(md), (md, []))[1].append(lane)
+    for md, lanes in groups.values():
+        idx: Any = slice(None) if len(lanes) == b else np.asarray(lanes)
+        maps = maps_of(md, su)
+        XPg = XP[:, idx]
+        XS = np.empty((0, lay.n, XPg.shape[1]))
+        FS = XS
+        gone = np.zeros(XPg.shape[1], dtype=bool)
+        if F:
+            Yf, XS, FS, gone = run_frames(maps, XPg, U[:F][:, :, idx])
+            Y[:F, :, idx] = Yf
+            if X is not None:
+                Xf = np.full((F, model.order, XPg.shape[1]), np.nan)
+                Xf[:, :lay.n] = np.concatenate([XPg[None], XS[:F - 1]])
+                X[:F, :, idx] = Xf
+        XSall = np.concatenate([XPg[None], XS])
+        if X0 is not None:
+            X0[:, idx] = build_state(maps, su, XSall, FS, F, U[F][:, idx])
+        for j in (range(len(lanes)) if X0 is None else np.nonzero(gone)[0]):
+            lane = lanes[j]
+            special[lane] = SimState("startup", np.zeros(model.order), F, md.T, md.method, su,
+                                     xs=XSall[:, :, j], fs=FS[:, :, j], diverged=bool(gone[j]))
+            if gone[j]:
+                bad[lane] = F
+    return X0, F
 
 
 class _Finals(Sequence):
@@ -254,6 +305,12 @@ def _run(models, U: np.ndarray, x0s, startup, keep: bool, states, shared: bool):
         X0, k0 = uni
         done = 0
         ss_lanes = list(range(b))
+    elif states is None:  # every lane through the start-up of a multistep model
+        X0, done = _startup_lanes(models, U, x0s, su, Y, X, bad, special)
+        k0 = 0
+        ss_lanes = [lane for lane in range(b) if lane not in special]
+        if X0 is not None and len(ss_lanes) < b:
+            X0 = X0[:, ss_lanes]
     else:
         sts, starts, done = _start(models, U, x0s, startup, states)
         k0 = sts[0].k - done if sts else 0

@@ -57,6 +57,10 @@ def test_multistep_export_equals_default_simulate(method, seed, order, startup, 
     x0 = rng.standard_normal(m.history.n)
     y0, _ = codegen.load(code, build_dir=build_dir).run(u[:3000], x0=x0)
     assert rel(y0[:, 0], m.simulate(u[:3000], x0=x0, startup=startup).y) <= 1e-13
+    # on the state space (3000 samples: no sections) the start-up and the z-form after it
+    # are the same operations in the same order: bit for bit (sdpkit._startup_kernels)
+    assert np.array_equal(y[:3000, 0], m.simulate(u[:3000], startup=startup).y), (method, T)
+    assert np.array_equal(y0[:, 0], m.simulate(u[:3000], x0=x0, startup=startup).y), (method, T)
 
 
 def test_autopilot_ab2_first_frames_and_header(build_dir):

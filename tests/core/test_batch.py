@@ -65,9 +65,20 @@ def test_multistep_startups_and_x0(startup):
         m = _model(G, 0.02, name)
         U = rng.standard_normal((500, 3))
         for x0 in (None, [0.3, -0.2, 0.1]):
-            r = m.simulate(U, startup=startup, x0=x0)
+            r = m.simulate(U, startup=startup, x0=x0, states=True)
             for lane in range(3):
-                assert _same(r.y[:, lane], m.simulate(U[:, lane], startup=startup, x0=x0).y), (name, x0, lane)
+                one = m.simulate(U[:, lane], startup=startup, x0=x0, states=True)
+                assert _same(r.y[:, lane], one.y), (name, x0, lane)
+                assert _same(r.x[:, :, lane], one.x), (name, x0, lane)
+                assert _same(np.asarray(r.final_states[lane].x), np.asarray(one.final_state.x))
+        # shorter than the start-up: every lane stays in it, and continues from there
+        H = m.history.startup_steps
+        if H > 1 and startup in ("rk4", "euler"):
+            a = m.simulate(U[:1], startup=startup)
+            c = m.simulate(U[1:], state=a.final_states)
+            for lane in range(3):
+                one = m.simulate(U[:1, lane], startup=startup)
+                assert _same(c.y[:, lane], m.simulate(U[1:, lane], state=one.final_state).y), (name, lane)
 
 
 def test_long_runs_take_each_lanes_own_path_and_continue():
