@@ -58,8 +58,12 @@ def main() -> None:
     print(f"serial:            {t_serial:8.2f} s ({1e3 * t_serial / len(pts):.1f} ms/point)")
     print(f"{a.workers} local processes: {t_par:8.2f} s ({1e3 * t_par / len(pts):.1f} ms/point)")
     print(f"ratio serial / processes: {t_serial / t_par:.2f}x; results identical: {same}")
-    print(f"RESULT envelope_points_{len(pts)} serial_over_processes={t_serial / t_par:.3f} target>=1.5 "
-          f"workers={a.workers} identical={same}")
+    from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
+
+    # issue #16: "a 1,000-point envelope sweep serial against 2 local workers, ratio reported"
+    result("envelope.serial_over_processes", t_serial / t_par, peer=f"the same sweep serial ({len(pts)} points)",
+           target="reported", unit=f"speed-up with {a.workers} local processes (wall)", workers=a.workers,
+           points=len(pts), identical=bool(same))
 
 
 if __name__ == "__main__":

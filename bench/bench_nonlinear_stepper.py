@@ -67,8 +67,10 @@ def main() -> None:
     print(f"stepper            {t_step * us:9.2f} us/frame")
     print(f"simulate per frame {t_sim1 * us:9.2f} us/frame")
     print(f"simulate whole     {t_whole * us:9.2f} us/frame")
-    print(f"RESULT stepper_vs_simulate_per_frame {t_sim1 / t_step:.1f}x faster; "
-          f"stepper / whole run {t_step / t_whole:.1f}x")
+    from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
+
+    result("nonlinear.stepper_vs_simulate_per_frame", t_sim1 / t_step, peer="nonlinear simulate called once per frame",
+           target="reported", unit="speed-up per frame (wall)", stepper_over_whole_run=t_step / t_whole, frames=n)
 
 
 if __name__ == "__main__":

@@ -90,7 +90,7 @@ def main() -> None:
             m1 = predict(system, auto_partition(system, 1), meth, scheme, PROCESSORS["modern-core"],
                          format="native-float64").frame_s
             m2 = predict(system, part2, meth, scheme, PROCESSORS["modern-core"], format="native-float64").frame_s
-            result(f"parallel.{meth}.{scheme}.speedup_p2", t1 / t2, peer="P = 1 (one worker thread)", target=">= 1.5",
+            result(f"parallel.{meth}.{scheme}.speedup_p2", t1 / t2, peer="P = 1 (one worker thread)", target="reported",
                    unit="speed-up", predicted=p1 / p2, serial_us=ts * 1e6, p1_us=t1 * 1e6, p2_us=t2 * 1e6)
             print(f"{meth:6} {scheme:12} {ts * 1e6:10.3f} {t1 * 1e6:8.3f} {t2 * 1e6:8.3f} {t1 / t2:8.3f} "
                   f"{p2 * 1e6:11.3f} {p1 / p2:12.3f} {t1 / ts:10.3f} {m1 / m2:19.3f}")

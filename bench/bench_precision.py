@@ -177,13 +177,13 @@ def rounding_part(a):
             tt, name = min(correct)
             print(f"  => sdpkit is {tt / t_sdp:.1f}x faster than pychop's fastest correct path ({name})")
             result(f"precision.round_{label.split()[0].lower()}", tt / t_sdp, peer=f"pychop, fastest correct path ({name})",
-                   target=">= 1", unit="speed-up", n=n)
+                   target=">= 5", unit="speed-up", n=n)
         else:
             tt, name = min((tt, name) for name, tt, bad, _ in paths)
             print(f"  => no pychop path was correct on these values; sdpkit is {tt / t_sdp:.1f}x faster "
                   f"than its fastest ({name})")
             result(f"precision.round_{label.split()[0].lower()}", tt / t_sdp,
-                   peer=f"pychop, fastest path ({name}; none was correct)", target=">= 1", unit="speed-up", n=n)
+                   peer=f"pychop, fastest path ({name}; none was correct)", target=">= 5", unit="speed-up", n=n)
 
 
 def simulation_part(a):

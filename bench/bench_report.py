@@ -79,8 +79,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"project {a.project}, {a.repeats} interleaved runs each, load average {load:.1f}, {os.cpu_count()} CPUs")
     print(f"old ({a.base}): median wall {med['old'][0]:.2f} s, cpu {med['old'][1]:.2f} s, report.html {size['old']} bytes")
     print(f"new (this tree): median wall {med['new'][0]:.2f} s, cpu {med['new'][1]:.2f} s, report.html {size['new']} bytes")
-    print(f"RESULT report_end_to_end wall_ratio={med['old'][0] / med['new'][0]:.2f} "
-          f"cpu_ratio={med['old'][1] / med['new'][1]:.2f}")
+    from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
+
+    # issue #15: "the autopilot example, warm, at least 2x faster end to end than today"
+    result("report.end_to_end", med["old"][0] / med["new"][0], peer=f"the same report from {a.base}'s code path",
+           target=">= 2", unit="speed-up, wall (median of interleaved runs)", cpu_ratio=med["old"][1] / med["new"][1],
+           project=str(a.project), repeats=a.repeats)
     return 0
 
 

@@ -51,7 +51,9 @@ def main() -> None:
     print(f"  NLP (SLSQP, epigraph)    : {t_nl * 1e3:9.1f} ms   max |e| (scaled) = {nl.value:.10e}   [{nl.solver}]")
     print(f"  ratio NLP / LP           : {t_nl / t_lp:9.1f} x")
     print(f"  NLP objective / LP       : {nl.value / lp.value:.9f}")
-    result("td.lp_vs_slsqp_2000", t_nl / t_lp, peer="SLSQP on the epigraph form, 2000 samples", target=">= 10",
+    # issue #4 asks for this ratio printed and reported; issue #17 moves the 10x target to
+    # where the horizon matters (bench_td_lp.py: 20,000 and 200,000 samples)
+    result("td.lp_vs_slsqp_2000", t_nl / t_lp, peer="SLSQP on the epigraph form, 2000 samples", target="reported",
            unit="speed-up", sdpkit_s=t_lp, peer_s=t_nl, objective_ratio=nl.value / lp.value)
     print(f"  whole td_model (references, LP, model, evaluation): {t_all * 1e3:.1f} ms; "
           f"max error of the model, simulated: {d.max_error:.6e}")

@@ -26,6 +26,7 @@ import datetime as _dt
 import json
 import os
 import re
+import resource
 import shlex
 import subprocess
 import sys
@@ -112,9 +113,17 @@ def parse_results(lines: list[str]) -> list[dict]:
     return out
 
 
-def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tuple[int, float, list[str]]:
-    """Run one script; returns (return code, seconds, stdout lines). Lines are echoed."""
+def _child_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tuple[int, float, float, list[str]]:
+    """Run one script; returns (return code, wall seconds, CPU seconds, stdout lines); lines
+    are echoed. CPU seconds: user + system of the script and its children (on a shared
+    machine the wall seconds also count other processes' turns, the CPU seconds do not)."""
     cmd = [sys.executable, str(path), *args]
+    c0 = _child_cpu()
     t0 = time.monotonic()
     lines: list[str] = []
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
@@ -133,7 +142,7 @@ def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tupl
         proc.wait()
         rc = 124
         lines.append(f"(stopped after {timeout:.0f} s)")
-    return rc, time.monotonic() - t0, lines
+    return rc, time.monotonic() - t0, _child_cpu() - c0, lines
 
 
 def _commit() -> str | None:
@@ -192,19 +201,25 @@ def render_readme(data: dict) -> str:
         peer = str(r.get("peer", "")).replace("|", "/")
         lines.append(f"| `{r['benchmark']}` | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} | {met} "
                      f"| {when} |")
-    lines += ["", "## Scripts (last run)", "", "| script | arguments | exit | seconds | results |", "|---|---|---|---|---|"]
+    lines += ["", "## Scripts (last run)", "", "Wall seconds count the turns of everything else on the machine; CPU seconds",
+              "(the script and its children, user + system) do not.", "",
+              "| script | arguments | exit | wall s | CPU s | results |", "|---|---|---|---|---|---|"]
     runs = data.get("scripts", {})
     for name in sorted(set(runs) | {short(p) for p in scripts()}):
         s = runs.get(name)
         if s is None:
-            lines.append(f"| `bench_{name}.py` | - | not run yet | - | - |")
+            lines.append(f"| `bench_{name}.py` | - | not run yet | - | - | - |")
             continue
+        cpu = s.get("cpu_seconds")
         lines.append(f"| `bench_{name}.py` | `{' '.join(s.get('args', [])) or '(none)'}` | {s.get('rc')} | "
-                     f"{s.get('seconds', 0):.0f} | {s.get('n_results', 0)} |")
+                     f"{s.get('seconds', 0):.0f} | {'-' if cpu is None else format(cpu, '.0f')} | {s.get('n_results', 0)} |")
     m = data.get("machine", {})
-    lines += ["", f"Last run: {data.get('generated', '?')}, commit {data.get('commit') or '?'}, "
-              f"{m.get('cpus', '?')} CPUs, load average {m.get('load_before', '?')} before / "
-              f"{m.get('load_after', '?')} after, python {m.get('python', '?')}.", ""]
+    tr = data.get("this_run", {})
+    took = (f" {tr['scripts']} script(s) in {tr['wall_seconds']:.0f} s wall, {tr['cpu_seconds']:.0f} s CPU;"
+            if tr.get("scripts") else "")
+    lines += ["", f"Last run: {data.get('generated', '?')} ({data.get('mode', '?')}),{took} commit "
+              f"{data.get('commit') or '?'}, {m.get('cpus', '?')} CPUs, load average {m.get('load_before', '?')} "
+              f"before / {m.get('load_after', '?')} after, python {m.get('python', '?')}.", ""]
     return "\n".join(lines)
 
 
@@ -264,6 +279,8 @@ def main(argv: list[str] | None = None) -> int:
                         "load_after": round(os.getloadavg()[0], 2), "python": sys.version.split()[0]},
             "scripts": scripts_info,
             "results": kept + new_results,
+            "this_run": {"scripts": len(ran), "wall_seconds": round(sum(v["seconds"] for v in ran.values()), 1),
+                         "cpu_seconds": round(sum(v["cpu_seconds"] for v in ran.values()), 1)},
         }
         _write_atomic(out_dir / "results.json", json.dumps(data, indent=1) + "\n")
         _write_atomic(out_dir / "README.md", render_readme(data))
@@ -273,15 +290,16 @@ def main(argv: list[str] | None = None) -> int:
     for p, args, timeout in plan:
         name = short(p)
         print(f"== {p.name} {' '.join(args)}", flush=True)
-        rc, secs, lines = run_script(p, args, timeout, a.quiet)
+        rc, secs, cpu, lines = run_script(p, args, timeout, a.quiet)
         recs = parse_results(lines)
         for r in recs:
             r.update(script=name, measured=today, mode=mode)
         new_results += recs
-        ran[name] = {"args": args, "rc": rc, "seconds": round(secs, 1), "n_results": len(recs), "measured": today}
+        ran[name] = {"args": args, "rc": rc, "seconds": round(secs, 1), "cpu_seconds": round(cpu, 1),
+                     "n_results": len(recs), "measured": today}
         status = "ok" if rc == 0 else f"FAILED (exit {rc})"
         failed += rc != 0
-        print(f"== {p.name}: {status}, {secs:.0f} s, {len(recs)} RESULT line(s)", flush=True)
+        print(f"== {p.name}: {status}, {secs:.0f} s wall, {cpu:.0f} s CPU, {len(recs)} RESULT line(s)", flush=True)
         for r in recs:
             print(f"   {r['benchmark']}: {r.get('ratio')} (target {r.get('target')}, met {r.get('met')})", flush=True)
         if rc != 0 and a.quiet:
@@ -289,8 +307,9 @@ def main(argv: list[str] | None = None) -> int:
         data = write()
     if not plan:
         data = write()
+    tr = data.get("this_run", {})
     print(f"wrote {out_dir / 'README.md'} and {out_dir / 'results.json'} ({len(data['results'])} rows; "
-          f"{failed} script(s) failed)")
+          f"{failed} script(s) failed; {tr.get('wall_seconds', 0):.0f} s wall, {tr.get('cpu_seconds', 0):.0f} s CPU)")
     return 1 if failed else 0
 
 
