@@ -16,9 +16,16 @@ difference ([1, 0, ...]):
 
 Ratios are ARSO / CMA-ES (above 1: CMA-ES needs fewer). Seconds are wall time of the
 searches alone (the objective is compiled before timing); all runs share this machine.
+
+3. Trials per second (issue #5, target at least 50x): one ARSO trial (the operator loop
+   over the whole maneuver and the RMS error vector J) as sdpkit runs it, against a
+   straightforward per-step numpy implementation of the same trial (the model's right-hand
+   side per step, the history as an array, ``x(k+1) = x(k) + T lam . F``), side by side;
+   both J vectors are printed and must agree (1e-9 relative). CPU time, best of a few.
 """
 # run_all: quick --terms 2 --seeds 1 --max-trials 5000 --max-evals 5000
 # run_all: full
+# run_all: issue #5, #17
 # run_all: timeout 3600
 
 
@@ -35,6 +42,55 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def numpy_trial(model, U, R, T, lam, lo, hi):
+    """The ARSO trial, per step in numpy: the "steady" (repeat) start-up, ``x(k+1) = x(k) +
+    T sum_j lam_j f(k - j)``, stopped (J = inf) when a state leaves [lo, hi]; J = RMS error
+    of each state over frames 1..n against the reference R."""
+    lam = np.asarray(lam, dtype=float)
+    n = R.shape[0] - 1
+    X = np.empty_like(R)
+    X[0] = model.initial
+    F = np.tile(model.rhs(X[0], U[0]), (lam.size, 1))  # f(-j) = f(x(0), u(0))
+    for k in range(n):
+        if k:
+            F[1:] = F[:-1].copy()
+            F[0] = model.rhs(X[k], U[k])
+        X[k + 1] = X[k] + T * (lam @ F)
+        if not np.all((X[k + 1] >= lo) & (X[k + 1] <= hi)):
+            return np.full(R.shape[1], np.inf)
+    return np.sqrt(np.mean((X[1:] - R[1:]) ** 2, axis=0))
+
+
+def trials_vs_numpy(obj, model) -> None:
+    import time
+
+    lam = np.array([1.5, -0.5])  # AB-2, a typical trial point
+    U, R, T = obj._U, obj.reference.X, obj.T
+    lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
+    assert obj.start == "repeat", obj.start
+
+    def best(f, reps, runs=3):
+        t = float("inf")
+        for _ in range(runs):
+            t0 = time.process_time()
+            for _ in range(reps):
+                out = f()
+            t = min(t, (time.process_time() - t0) / reps)
+        return t, out
+
+    t_sdp, J_sdp = best(lambda: obj(lam), 200)
+    t_np, J_np = best(lambda: numpy_trial(model, U, R, T, lam, lo, hi), 2)
+    agree = float(np.max(np.abs(J_sdp - J_np) / np.maximum(np.abs(J_np), 1e-300)))
+    print(f"# one ARSO trial ({R.shape[0] - 1} frames, lambdas {lam.tolist()}): sdpkit {t_sdp * 1e6:.1f} us "
+          f"({1 / t_sdp:.0f} trials/s), per-step numpy {t_np * 1e3:.2f} ms ({1 / t_np:.1f} trials/s), "
+          f"ratio {t_np / t_sdp:.0f}x; J agree to {agree:.1e} relative")
+    print(f"  J sdpkit {np.array2string(J_sdp, precision=6)}\n  J numpy  {np.array2string(J_np, precision=6)}")
+    assert agree <= 1e-9, "the two trials disagree"
+    result("arso.trials_per_second_vs_numpy", t_np / t_sdp, peer="a per-step numpy implementation of the same trial",
+           target=">= 50", unit="trials per second, sdpkit / numpy (CPU)", sdpkit_us=t_sdp * 1e6, numpy_ms=t_np * 1e3,
+           frames=int(R.shape[0] - 1), J_agree=agree)
 
 
 def _last_success(res):
@@ -63,6 +119,7 @@ def main(argv=None) -> int:
     model = load_model(ROOT / "examples" / "light_aircraft_model.toml")  # the numbers in docs/nonlinear.md
     obj = OperatorObjective(model, "one", 0.5, start="steady")
     obj([1.0, 0.0])  # compile outside the timings
+    trials_vs_numpy(obj, model)
     w = obj.weights
     opts = dict(DEFAULT_ARSO_OPTIONS, max_trials=args.max_trials)
     print(f"# ARSO vs CMA-ES, light aircraft maneuver 'one', T = 0.5 s; python {platform.python_version()}, "

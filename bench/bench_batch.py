@@ -14,6 +14,7 @@ Prints one ``RESULT`` line per case for bench/run_all.py.
 
 # run_all: quick --repeat 2
 # run_all: full
+# run_all: issue #17
 
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ Run: python bench/bench_codegen.py [--n 1000000] [--repeat 5] [--skip-rt]
 """
 # run_all: quick --n 200000 --repeat 3 --frames 50000
 # run_all: full
+# run_all: issue #11
 
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ a long-lived pool or a Dask cluster would be. Report the machine's load with the
 """
 # run_all: quick --points 100
 # run_all: full
+# run_all: issue #16
 
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ Timings on a shared machine: the medians and the ratio are what to read.
 """
 # run_all: quick --repeats 1
 # run_all: full
+# run_all: issue #15
 
 
 from __future__ import annotations

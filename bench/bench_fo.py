@@ -27,8 +27,9 @@ default grid (20 points, 0.035..0.7 of the Nyquist frequency), the steady-state 
 Each configuration runs ``--repeat`` times; the best time is reported. BLAS runs on one
 thread throughout (as inside :func:`fo`).
 """
-# run_all: quick --repeat 1 --starts 4
+# run_all: quick --repeat 1 --starts 4 --headline-only
 # run_all: full
+# run_all: issue #3
 
 
 from __future__ import annotations
@@ -173,7 +174,7 @@ def timed(fn, repeat):
     return best, out
 
 
-def bench_autopilot(n_starts: int, repeat: int) -> None:
+def bench_autopilot(n_starts: int, repeat: int, headline_only: bool = False) -> None:
     s, c, obj = problem()
     fo(s, T, 7, 7, 4, starts=1, hops=0, max_starts=1)   # compile and warm up
     fo(s, T, 7, 7, 4, starts=1, hops=0, max_starts=1, optimizer="lbfgsb")
@@ -183,12 +184,6 @@ def bench_autopilot(n_starts: int, repeat: int) -> None:
     assert res.cost == res0.cost
     obj.scale = 1.0 / obj.cost(fo_x0s[0])
     t_fos, (E_fos, nf_fos, it_fos) = timed(lambda: multistart(obj, c, fo_x0s, False), repeat)
-    t_old, res_old = timed(lambda: fo(s, T, 7, 7, 4, optimizer="lbfgsb"), repeat)
-    obj.scale = 1.0 / obj.cost(x0s[0])
-    t_an, (E_an, nf_an, it_an) = timed(lambda: multistart(obj, c, x0s, True), repeat)
-    t_fd, (E_fd, nf_fd, it_fd) = timed(lambda: multistart(obj, c, x0s, False), repeat)
-    t_np, (E_np, nf_np, it_np) = timed(lambda: multistart_fd_numpy(obj, c, x0s), repeat)
-    t_fofd, res_fd = timed(lambda: fo_fd(s), repeat)
     nrun = len(fo_x0s)
     print(f"autopilot, 7th-order FO model (NZ = NP = 7, NCP = 4, {c.n_params} parameters), T = {T} s, "
           f"r = {c.radius:.6f}, {obj.H.size}-point grid; best of {repeat} runs")
@@ -204,6 +199,14 @@ def bench_autopilot(n_starts: int, repeat: int) -> None:
            unit="speed-up", sdpkit_s=t_fo, peer_s=t_fos, cost_ratio=res.cost / E_fos)
     print(f"  ratio: {t_fos / t_fo:.1f}x faster; E(fo) / E(scipy FD) = {res.cost / E_fos:.6f} "
           f"({'equal or lower' if res.cost <= E_fos else 'HIGHER'})")
+    if headline_only:
+        return
+    t_old, res_old = timed(lambda: fo(s, T, 7, 7, 4, optimizer="lbfgsb"), repeat)
+    obj.scale = 1.0 / obj.cost(x0s[0])
+    t_an, (E_an, nf_an, it_an) = timed(lambda: multistart(obj, c, x0s, True), repeat)
+    t_fd, (E_fd, nf_fd, it_fd) = timed(lambda: multistart(obj, c, x0s, False), repeat)
+    t_np, (E_np, nf_np, it_np) = timed(lambda: multistart_fd_numpy(obj, c, x0s), repeat)
+    t_fofd, res_fd = timed(lambda: fo_fd(s), repeat)
     print(f"{'sdpkit fo, optimizer=lbfgsb (previous)':40s} {t_old:9.3f} {res_old.cost:16.10e} "
           f"{res_old.evaluations:12d}  ({len(res_old.start_costs)} local runs + polish)")
     print(f"  default vs lbfgsb: {t_old / t_fo:.1f}x faster; E(default) / E(lbfgsb) - 1 = "
@@ -245,13 +248,15 @@ def main() -> None:
     ap.add_argument("--starts", type=int, default=8, help="starts of the side-by-side multi-start (default 8)")
     ap.add_argument("--repeat", type=int, default=3, help="repetitions, best time kept (default 3)")
     ap.add_argument("--optimizers", action="store_true", help="also compare the optimizers on the report's cases")
+    ap.add_argument("--headline-only", action="store_true",
+                    help="only the headline (default fo against scipy FD from the same starts: the #3 target)")
     a = ap.parse_args()
     from threadpoolctl import threadpool_limits
 
     # one BLAS thread for every configuration (fo does this itself; the scipy loops make
     # thousands of tiny BLAS calls that multithreaded OpenBLAS slows down several times)
     threadpool_limits(1, user_api="blas")
-    bench_autopilot(a.starts, a.repeat)
+    bench_autopilot(a.starts, a.repeat, a.headline_only)
     if a.optimizers:
         bench_optimizers(max(1, a.repeat - 2))
 

@@ -17,6 +17,7 @@ includes waiting for a core, the CPU time does not. Run: ``python bench/bench_la
 """
 # run_all: quick --quick --repeat 3
 # run_all: full
+# run_all: issue #17
 
 
 from __future__ import annotations

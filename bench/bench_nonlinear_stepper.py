@@ -15,6 +15,7 @@ Prints microseconds per frame and the ratios. Timings share a loaded 2-core mach
 """
 # run_all: quick
 # run_all: full
+# run_all: issue #10
 
 
 from __future__ import annotations

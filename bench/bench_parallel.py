@@ -17,6 +17,7 @@ calibrated latency shows it.
 """
 # run_all: quick --frames 5000 --repeats 2
 # run_all: full
+# run_all: issue #12
 
 
 from __future__ import annotations

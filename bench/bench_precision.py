@@ -15,6 +15,7 @@ Run: python bench/bench_precision.py [--n 10000000] [--steps 1000000] [--skip-sl
 """
 # run_all: quick --n 1000000 --steps 200000 --skip-slow
 # run_all: full
+# run_all: issue #6, #17
 
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ Run: ``python3 bench/bench_report.py [--repeats 5] [--project examples/autopilot
 """
 # run_all: quick --repeats 1
 # run_all: full
+# run_all: issue #15
 # run_all: timeout 3600
 
 

@@ -13,6 +13,7 @@ warm-up.
 """
 # run_all: quick
 # run_all: full
+# run_all: issue #4
 
 
 from __future__ import annotations

@@ -8,15 +8,17 @@ solution, constraints generated from a subset of samples; ``_td_solve.solve_line
 against SLSQP on the epigraph form (``_td_solve.epigraph_nlp``, the same data). The
 optimum of each is printed: the LP's must be no worse than SLSQP's.
 
-Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples) or ``--full`` (adds
-200,000 samples and 20 coefficients; SLSQP there takes minutes). ``--samples N`` keeps the
-rows of N samples only; ``--slsqp-cap S`` stops SLSQP after S CPU seconds (the ratio is then
-a lower bound, marked ``>=``). CPU time, best of one or two runs. Prints ``RESULT`` lines
-for bench/run_all.py.
+Run: ``python3 bench/bench_td_lp.py`` (quick: 20,000 samples x 5 and 10 coefficients,
+200,000 x 5; about a minute of CPU) or ``--full`` (every row: 20,000 and 200,000 samples x
+5, 10 and 20 coefficients; SLSQP at 200,000 x 20 takes many minutes). ``--samples N`` and
+``--free K`` keep the rows of N samples / K free coefficients; ``--slsqp-cap S`` stops
+SLSQP after S CPU seconds (the ratio is then a lower bound, marked ``>=``). CPU time, best
+of one or two runs. Prints ``RESULT`` lines for bench/run_all.py.
 """
 
 # run_all: quick
 # run_all: full --full
+# run_all: issue #4, #17
 # run_all: timeout 3600
 
 
@@ -81,22 +83,25 @@ def system(n: int, rng) -> sd.LTISystem:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--full", action="store_true", help="also 200,000 samples and 20 free coefficients")
+    ap.add_argument("--full", action="store_true", help="every row (20,000 and 200,000 samples x 5, 10, 20 coefficients)")
     ap.add_argument("--samples", type=int, default=None, help="only the rows of this many samples")
+    ap.add_argument("--free", type=int, default=None, help="only the rows of this many free coefficients")
     ap.add_argument("--slsqp-cap", type=float, default=3600.0, help="CPU seconds after which SLSQP is stopped")
     args = ap.parse_args()
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
     rng = np.random.default_rng(7)
-    cases = [(20_000, 5), (20_000, 10)]
-    if args.full:
-        cases += [(20_000, 20), (200_000, 5), (200_000, 10), (200_000, 20)]
+    # every row's system is drawn in this order whatever runs, so a row is the same problem
+    # in the quick run, the full run and with --samples
+    cases = [(20_000, 5), (20_000, 10), (20_000, 20), (200_000, 5), (200_000, 10), (200_000, 20)]
+    quick = {(20_000, 5), (20_000, 10), (200_000, 5)}
     print(f"{'samples':>8} {'free':>5} {'LP s':>8} {'SLSQP s':>9} {'ratio':>7} {'LP max|e|':>13} {'SLSQP max|e|':>13}")
     for N, free in cases:
         n = max(2, (free + 1) // 2)
-        G = system(n, rng)  # drawn for every row, so --samples keeps each row's system
-        if args.samples is not None and N != args.samples:
+        G = system(n, rng)  # drawn for every row (see above)
+        if ((not args.full and (N, free) not in quick) or (args.samples is not None and N != args.samples)
+                or (args.free is not None and free != args.free)):
             continue
         T = 100.0 / N
         with warnings.catch_warnings():

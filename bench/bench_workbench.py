@@ -12,6 +12,7 @@ Each timing is the best of a few repeats after a warm-up (numba compiled, caches
 """
 # run_all: quick
 # run_all: full
+# run_all: issue #2
 
 
 from __future__ import annotations

@@ -11,8 +11,9 @@ arguments in comment lines::
     # run_all: quick --n 200000 --repeat 3
     # run_all: full
     # run_all: timeout 900
+    # run_all: issue #17
 
-(none: no arguments, timeout 1800 s). Each measured ratio is one line ``RESULT {json}``
+(none: no arguments, timeout 1800 s; ``issue``: the issues whose text sets the targets). Each measured ratio is one line ``RESULT {json}``
 (see bench/_result.py) or ``RESULT NAME key=value ... [target<=x]`` (the first numeric
 value is the ratio) on the script's standard output. The README's table lists every
 RESULT: benchmark, peer, target, the last measured ratio and whether it met the target;
@@ -48,7 +49,7 @@ def directives(path: Path) -> dict[str, str]:
     """The ``# run_all: KEY VALUE`` lines of a script."""
     out: dict[str, str] = {}
     for line in path.read_text(encoding="utf-8").splitlines():
-        m = re.match(r"^# run_all:\s*(quick|full|timeout)\b\s*(.*)$", line.strip())
+        m = re.match(r"^# run_all:\s*(quick|full|timeout|issue)\b\s*(.*)$", line.strip())
         if m:
             out[m.group(1)] = m.group(2).strip()
     return out
@@ -192,15 +193,20 @@ def render_readme(data: dict) -> str:
         "(`bench/_result.py`). Timings depend on the machine and its load; the load average at",
         "measurement is in `results.json` (a loaded 2-core machine can move a time ratio by 2x).",
         "",
-        "| benchmark | peer | target | last measured ratio | met | measured |",
-        "|---|---|---|---|---|---|",
+        "The target of each row is the one its issue states (column `issue`); `reported` and",
+        "`informative` rows have none.",
+        "",
+        "| benchmark | issue | peer | target | last measured ratio | met | measured |",
+        "|---|---|---|---|---|---|---|",
     ]
+    issues = {short(p): directives(p).get("issue", "") for p in scripts()}
     for r in rows:
         met = {True: "yes", False: "**no**", None: "-"}[r.get("met")]
         when = f"{r.get('measured', '?')} ({r.get('mode', '?')}, load {r.get('load', '?')})"
         peer = str(r.get("peer", "")).replace("|", "/")
-        lines.append(f"| `{r['benchmark']}` | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} | {met} "
-                     f"| {when} |")
+        iss = issues.get(str(r.get("script", "")), "") or "-"
+        lines.append(f"| `{r['benchmark']}` | {iss} | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} "
+                     f"| {met} | {when} |")
     lines += ["", "## Scripts (last run)", "", "Wall seconds count the turns of everything else on the machine; CPU seconds",
               "(the script and its children, user + system) do not.", "",
               "| script | arguments | exit | wall s | CPU s | results |", "|---|---|---|---|---|---|"]

@@ -28,6 +28,7 @@ def test_every_script_reports_a_result_and_names_its_variants():
         assert "result(" in text or "RESULT " in text, f"{p.name} prints no RESULT line"
         d = ra.directives(p)
         assert "quick" in d and "full" in d, f"{p.name} has no '# run_all: quick/full' lines"
+        assert d.get("issue", "").startswith("#"), f"{p.name} names no issue ('# run_all: issue #N')"
 
 
 def test_result_line_and_target(capsys):
@@ -53,7 +54,7 @@ def test_parse_and_render(tmp_path):
     recs = recs[:1]
     recs[0].update(script="x", measured="today", mode="quick", load=1.0)
     md = ra.render_readme({"results": recs, "scripts": {"x": {"args": [], "rc": 0, "seconds": 1.0, "n_results": 1}}})
-    assert "| `a.b` | p/q | >= 1 | 2 | yes |" in md
+    assert "| `a.b` | - | p/q | >= 1 | 2 | yes |" in md
 
 
 def test_unknown_script_is_an_error(capsys):

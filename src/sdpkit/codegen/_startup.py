@@ -15,9 +15,10 @@ registry's ``startup=`` option says (:mod:`sdpkit.integration._startup`; the eng
   ``f = A x(0) + B u(0)`` (``x(-j) = x(0) - j T f``).
 
 The plant's matrices and the maps are literals; the sums run left to right over the
-nonzero terms. simulate evaluates the same products with numpy (BLAS), so the start-up
-frames agree to rounding (about 1e-16 relative), and the z-form frames after them run
-the operations of ``simulate``'s state-space kernel.
+nonzero terms. ``simulate``'s compiled start-up (:mod:`sdpkit._startup_kernels`) does the
+same operations in the same order, and the z-form frames after them run the operations of
+``simulate``'s state-space kernel, so with ``-ffp-contract=off`` the exported code and
+``simulate`` agree to the last bit (tests/codegen/test_codegen_startup.py).
 """
 
 from __future__ import annotations
