@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from . import integration as integ
+from ._frozen import freeze
 from ._repr import notebook_repr
 from .signals import Signal
 
@@ -58,12 +59,7 @@ class SimState:
     diverged: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("x", "xs", "fs"):
-            v = getattr(self, name)
-            if v is not None:
-                a = np.array(v, dtype=float)
-                a.setflags(write=False)
-                object.__setattr__(self, name, a)
+        freeze(self, ("x", "xs", "fs"), float)
 
     @property
     def t(self) -> float:
