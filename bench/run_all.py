@@ -11,8 +11,9 @@ arguments in comment lines::
     # run_all: quick --n 200000 --repeat 3
     # run_all: full
     # run_all: timeout 900
+    # run_all: issue #17
 
-(none: no arguments, timeout 1800 s). Each measured ratio is one line ``RESULT {json}``
+(none: no arguments, timeout 1800 s; ``issue``: the issues whose text sets the targets). Each measured ratio is one line ``RESULT {json}``
 (see bench/_result.py) or ``RESULT NAME key=value ... [target<=x]`` (the first numeric
 value is the ratio) on the script's standard output. The README's table lists every
 RESULT: benchmark, peer, target, the last measured ratio and whether it met the target;
@@ -26,6 +27,7 @@ import datetime as _dt
 import json
 import os
 import re
+import resource
 import shlex
 import subprocess
 import sys
@@ -47,7 +49,7 @@ def directives(path: Path) -> dict[str, str]:
     """The ``# run_all: KEY VALUE`` lines of a script."""
     out: dict[str, str] = {}
     for line in path.read_text(encoding="utf-8").splitlines():
-        m = re.match(r"^# run_all:\s*(quick|full|timeout)\b\s*(.*)$", line.strip())
+        m = re.match(r"^# run_all:\s*(quick|full|timeout|issue)\b\s*(.*)$", line.strip())
         if m:
             out[m.group(1)] = m.group(2).strip()
     return out
@@ -112,9 +114,17 @@ def parse_results(lines: list[str]) -> list[dict]:
     return out
 
 
-def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tuple[int, float, list[str]]:
-    """Run one script; returns (return code, seconds, stdout lines). Lines are echoed."""
+def _child_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tuple[int, float, float, list[str]]:
+    """Run one script; returns (return code, wall seconds, CPU seconds, stdout lines); lines
+    are echoed. CPU seconds: user + system of the script and its children (on a shared
+    machine the wall seconds also count other processes' turns, the CPU seconds do not)."""
     cmd = [sys.executable, str(path), *args]
+    c0 = _child_cpu()
     t0 = time.monotonic()
     lines: list[str] = []
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
@@ -133,7 +143,7 @@ def run_script(path: Path, args: list[str], timeout: float, quiet: bool) -> tupl
         proc.wait()
         rc = 124
         lines.append(f"(stopped after {timeout:.0f} s)")
-    return rc, time.monotonic() - t0, lines
+    return rc, time.monotonic() - t0, _child_cpu() - c0, lines
 
 
 def _commit() -> str | None:
@@ -183,28 +193,39 @@ def render_readme(data: dict) -> str:
         "(`bench/_result.py`). Timings depend on the machine and its load; the load average at",
         "measurement is in `results.json` (a loaded 2-core machine can move a time ratio by 2x).",
         "",
-        "| benchmark | peer | target | last measured ratio | met | measured |",
-        "|---|---|---|---|---|---|",
+        "The target of each row is the one its issue states (column `issue`); `reported` and",
+        "`informative` rows have none.",
+        "",
+        "| benchmark | issue | peer | target | last measured ratio | met | measured |",
+        "|---|---|---|---|---|---|---|",
     ]
+    issues = {short(p): directives(p).get("issue", "") for p in scripts()}
     for r in rows:
         met = {True: "yes", False: "**no**", None: "-"}[r.get("met")]
         when = f"{r.get('measured', '?')} ({r.get('mode', '?')}, load {r.get('load', '?')})"
         peer = str(r.get("peer", "")).replace("|", "/")
-        lines.append(f"| `{r['benchmark']}` | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} | {met} "
-                     f"| {when} |")
-    lines += ["", "## Scripts (last run)", "", "| script | arguments | exit | seconds | results |", "|---|---|---|---|---|"]
+        iss = issues.get(str(r.get("script", "")), "") or "-"
+        lines.append(f"| `{r['benchmark']}` | {iss} | {peer} | {r.get('target', '')} | {_fmt_ratio(r.get('ratio'))} "
+                     f"| {met} | {when} |")
+    lines += ["", "## Scripts (last run)", "", "Wall seconds count the turns of everything else on the machine; CPU seconds",
+              "(the script and its children, user + system) do not.", "",
+              "| script | arguments | exit | wall s | CPU s | results |", "|---|---|---|---|---|---|"]
     runs = data.get("scripts", {})
     for name in sorted(set(runs) | {short(p) for p in scripts()}):
         s = runs.get(name)
         if s is None:
-            lines.append(f"| `bench_{name}.py` | - | not run yet | - | - |")
+            lines.append(f"| `bench_{name}.py` | - | not run yet | - | - | - |")
             continue
+        cpu = s.get("cpu_seconds")
         lines.append(f"| `bench_{name}.py` | `{' '.join(s.get('args', [])) or '(none)'}` | {s.get('rc')} | "
-                     f"{s.get('seconds', 0):.0f} | {s.get('n_results', 0)} |")
+                     f"{s.get('seconds', 0):.0f} | {'-' if cpu is None else format(cpu, '.0f')} | {s.get('n_results', 0)} |")
     m = data.get("machine", {})
-    lines += ["", f"Last run: {data.get('generated', '?')}, commit {data.get('commit') or '?'}, "
-              f"{m.get('cpus', '?')} CPUs, load average {m.get('load_before', '?')} before / "
-              f"{m.get('load_after', '?')} after, python {m.get('python', '?')}.", ""]
+    tr = data.get("this_run", {})
+    took = (f" {tr['scripts']} script(s) in {tr['wall_seconds']:.0f} s wall, {tr['cpu_seconds']:.0f} s CPU;"
+            if tr.get("scripts") else "")
+    lines += ["", f"Last run: {data.get('generated', '?')} ({data.get('mode', '?')}),{took} commit "
+              f"{data.get('commit') or '?'}, {m.get('cpus', '?')} CPUs, load average {m.get('load_before', '?')} "
+              f"before / {m.get('load_after', '?')} after, python {m.get('python', '?')}.", ""]
     return "\n".join(lines)
 
 
@@ -264,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
                         "load_after": round(os.getloadavg()[0], 2), "python": sys.version.split()[0]},
             "scripts": scripts_info,
             "results": kept + new_results,
+            "this_run": {"scripts": len(ran), "wall_seconds": round(sum(v["seconds"] for v in ran.values()), 1),
+                         "cpu_seconds": round(sum(v["cpu_seconds"] for v in ran.values()), 1)},
         }
         _write_atomic(out_dir / "results.json", json.dumps(data, indent=1) + "\n")
         _write_atomic(out_dir / "README.md", render_readme(data))
@@ -273,15 +296,16 @@ def main(argv: list[str] | None = None) -> int:
     for p, args, timeout in plan:
         name = short(p)
         print(f"== {p.name} {' '.join(args)}", flush=True)
-        rc, secs, lines = run_script(p, args, timeout, a.quiet)
+        rc, secs, cpu, lines = run_script(p, args, timeout, a.quiet)
         recs = parse_results(lines)
         for r in recs:
             r.update(script=name, measured=today, mode=mode)
         new_results += recs
-        ran[name] = {"args": args, "rc": rc, "seconds": round(secs, 1), "n_results": len(recs), "measured": today}
+        ran[name] = {"args": args, "rc": rc, "seconds": round(secs, 1), "cpu_seconds": round(cpu, 1),
+                     "n_results": len(recs), "measured": today}
         status = "ok" if rc == 0 else f"FAILED (exit {rc})"
         failed += rc != 0
-        print(f"== {p.name}: {status}, {secs:.0f} s, {len(recs)} RESULT line(s)", flush=True)
+        print(f"== {p.name}: {status}, {secs:.0f} s wall, {cpu:.0f} s CPU, {len(recs)} RESULT line(s)", flush=True)
         for r in recs:
             print(f"   {r['benchmark']}: {r.get('ratio')} (target {r.get('target')}, met {r.get('met')})", flush=True)
         if rc != 0 and a.quiet:
@@ -289,8 +313,9 @@ def main(argv: list[str] | None = None) -> int:
         data = write()
     if not plan:
         data = write()
+    tr = data.get("this_run", {})
     print(f"wrote {out_dir / 'README.md'} and {out_dir / 'results.json'} ({len(data['results'])} rows; "
-          f"{failed} script(s) failed)")
+          f"{failed} script(s) failed; {tr.get('wall_seconds', 0):.0f} s wall, {tr.get('cpu_seconds', 0):.0f} s CPU)")
     return 1 if failed else 0
 
 
