@@ -98,7 +98,7 @@ def check_points_z(poles: np.ndarray, zeros: np.ndarray | None = None) -> np.nda
         th.append(np.abs(np.angle(np.asarray(zeros, complex))))
     t = np.concatenate(th)
     t = t[np.isfinite(t)]
-    t = np.unique(np.clip(t, 0.0, np.pi * 0.999))
+    t = _unique(np.clip(t, 0.0, np.pi * 0.999))
     return _away_from_poles(np.exp(1j * _thin(t, 64)), poles)
 
 
@@ -111,7 +111,7 @@ def check_points_s(poles: np.ndarray, zeros: np.ndarray | None = None) -> np.nda
     parts = [np.zeros(1), np.geomspace(lo * 1e-2, scale * 1e2, 9), np.abs(p.imag), r]
     if zeros is not None and len(zeros):
         parts.append(np.abs(np.asarray(zeros, complex)))
-    w = np.unique(np.concatenate(parts))
+    w = _unique(np.concatenate(parts))
     return _away_from_poles(1j * _thin(w[np.isfinite(w)], 48), p)
 
 
@@ -127,10 +127,17 @@ def _away_from_poles(pts: np.ndarray, poles: np.ndarray, rel: float = 1e-6) -> n
     return pts[keep] if np.any(keep) else pts
 
 
+def _unique(x: np.ndarray) -> np.ndarray:
+    """``np.unique`` of a 1-D array without NaNs (the same sort and the same test), without
+    its first call's import of numpy.ma (30 ms of a ``sdp discretize``)."""
+    x = np.sort(x)
+    return x[np.concatenate(([True], x[1:] != x[:-1]))] if len(x) else x
+
+
 def _thin(x: np.ndarray, most: int) -> np.ndarray:
     if len(x) <= most:
         return x
-    keep = np.unique(np.linspace(0, len(x) - 1, most).round().astype(int))
+    keep = _unique(np.linspace(0, len(x) - 1, most).round().astype(int))
     return x[keep]
 
 

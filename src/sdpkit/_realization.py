@@ -19,7 +19,8 @@ point (and so everything computed from it: discrete models, exact references, ze
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
+
+from ._linalg import balance_scaling
 
 __all__ = ["pair_conjugates", "zpk_to_ss"]
 
@@ -138,10 +139,10 @@ def zpk_to_ss(zeros: np.ndarray, poles: np.ndarray, gain: float, *, distribute: 
     if n:
         # balance for conditioning (diagonal similarity, exact in floating point)
         if distribute:
-            _, (sca, _) = sla.matrix_balance(np.block([[A, B], [C, D]]), permute=False, separate=True)
+            sca = balance_scaling(np.block([[A, B], [C, D]]))  # scipy's matrix_balance, exactly
             sca = sca[:n] / sca[n]
         else:
-            _, (sca, _) = sla.matrix_balance(A, permute=False, separate=True)
+            sca = balance_scaling(A)
         A = A * sca[None, :] / sca[:, None]
         B = B / sca[:, None]
         C = C * sca[None, :]

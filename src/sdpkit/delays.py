@@ -47,10 +47,16 @@ import dataclasses
 import math
 import warnings
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg as sla
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    from ._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
 __all__ = ["DELAY_EXACT_METHODS", "add_frame_delay", "delay_free", "discretize_delayed", "frame_delay_phase", "has_delay",
            "reference_delayed", "thiran", "with_delay"]

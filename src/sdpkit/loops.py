@@ -28,10 +28,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg as sla
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    from ._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
 from ._repr import notebook_repr
 from .model import DiscreteModel

@@ -25,10 +25,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg as sla
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    from ._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
 from ._repr import notebook_repr
 from ._validate import check_period

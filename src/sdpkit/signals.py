@@ -18,10 +18,16 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
-import scipy.linalg as sla
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    from ._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
 __all__ = [
     "Signal",

@@ -149,7 +149,9 @@ def _fresh(code: str) -> dict:
     env_code = ("import sys, json\n" + code +
                 "\nmods = sorted(m for m in sys.modules if m == 'sdpkit' or m.startswith('sdpkit.'))"
                 "\nprint(json.dumps({'sdpkit': mods, 'numba': 'numba' in sys.modules,"
-                " 'scipy.signal': 'scipy.signal' in sys.modules, 'scipy': 'scipy' in sys.modules}))")
+                " 'scipy.signal': 'scipy.signal' in sys.modules, 'scipy': 'scipy' in sys.modules,"
+                " 'scipy.linalg': 'scipy.linalg' in sys.modules, 'pydantic': 'pydantic' in sys.modules,"
+                " 'numpy.ma': 'numpy.ma' in sys.modules}))")
     out = subprocess.run([sys.executable, "-c", env_code], capture_output=True, text=True, timeout=120, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -168,12 +170,19 @@ def test_discretize_tustin_command_loads_no_design_nonlinear_or_precision_module
     assert loaded == []
     assert not r["numba"] and not r["scipy.signal"]
     assert "sdpkit.methods.mapping" in r["sdpkit"]
+    # the startup cost of a small command (issue #17): scipy.linalg (~0.4 s, numpy LU and
+    # balancing in sdpkit._linalg instead), pydantic (typer 0.29; pinned below it) and
+    # numpy.ma (np.unique's first call) are not loaded
+    assert not r["scipy"], "sdp discretize --method tustin imported scipy"
+    assert not r["pydantic"], "the CLI imported pydantic (typer >= 0.29?)"
+    assert not r["numpy.ma"]
 
 
 def test_library_discretize_loads_no_designer():
     r = _fresh("import sdpkit\nm = sdpkit.discretize(sdpkit.tf([1.0], [1.0, 1.4, 1.0]), 0.1, 'tustin')\n"
                "assert m.T == 0.1")
     assert [m for m in r["sdpkit"] if m.startswith(("sdpkit.design", "sdpkit.nonlinear", "sdpkit.precision"))] == []
+    assert not r["scipy.linalg"] and not r["numba"]
 
 
 @pytest.mark.parametrize("name", ["fo", "sage-ls", "td"])

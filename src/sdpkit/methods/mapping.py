@@ -19,12 +19,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg as sla
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    from .._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
 from .._derived import substitution_zpk
+from .._linalg import lu_factor, lu_solve
 from ..model import DiscreteModel
 from ..systems import LTISystem, zpk_to_ss
 from . import Method, Option, register
@@ -78,14 +85,14 @@ def gbt(sys: LTISystem, T: float, alpha: float, name: str, o: Mapping[str, Any],
     n = sys.order
     ima = np.eye(n) - alpha * Tp * sys.A
     try:
-        lu = sla.lu_factor(ima)
-    except (ValueError, np.linalg.LinAlgError):
+        lu = lu_factor(ima)
+    except ValueError:
         raise ValueError(f"{name}: I - alpha T A is singular at T = {T}; the method is not defined here") from None
     if n and np.any(np.abs(np.diag(lu[0])) < 1e-14 * max(1.0, np.abs(ima).max())):
         raise ValueError(f"{name}: I - alpha T A is singular at T = {T}; the method is not defined here")
-    Ad = sla.lu_solve(lu, np.eye(n) + (1.0 - alpha) * Tp * sys.A)
-    Bd = sla.lu_solve(lu, Tp * sys.B)
-    Cd = sla.lu_solve(lu, sys.C.T, trans=1).T
+    Ad = lu_solve(lu, np.eye(n) + (1.0 - alpha) * Tp * sys.A)
+    Bd = lu_solve(lu, Tp * sys.B)
+    Cd = lu_solve(lu, sys.C.T, trans=1).T
     Dd = sys.D + alpha * sys.C @ Bd
     info = {}
     if name == "tustin" and sys.is_siso:
