@@ -113,9 +113,13 @@ def run_table_command(project: Path, table: str, build, sections, *, json_out: b
     ``study.to_dict()`` (plus ``files``). Returns ``(study, files)``; ``study`` is None when
     the JSON was printed (the command has nothing left to do).
     """
-    import matplotlib
+    import os
+    import sys
 
-    matplotlib.use("Agg")
+    if "matplotlib" in sys.modules:  # figures are written to files: no display backend
+        sys.modules["matplotlib"].use("Agg")
+    else:  # without importing matplotlib (0.2-0.3 s) for a command that draws nothing
+        os.environ["MPLBACKEND"] = "Agg"
     from ._progress import progress_scope
     from .project import ProjectContext, ProjectError, load_project
     from .report import write_report

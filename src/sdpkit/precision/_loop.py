@@ -9,6 +9,7 @@ loop to a user's ``f(x, u, t, ops)`` (compiled in memory, once per function).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import types
 from typing import Any, Callable
@@ -26,8 +27,10 @@ def _sources() -> tuple[str, str]:
     return tmpl, deps
 
 
+@functools.cache
 def loops() -> types.ModuleType:
-    """The generated module: ``sim``, ``store_all``, ``_lin_deriv`` (compiled, cached)."""
+    """The generated module: ``sim``, ``store_all``, ``_lin_deriv`` (compiled, cached).
+    Once per process: hashing the sources costs about 1 ms a call (354 calls in a study)."""
     from .._jitcache import generated_module, source_hash
 
     tmpl, deps = _sources()
