@@ -31,14 +31,20 @@ _SFMIN2 = _SFMIN1 * _SCLFAC
 _SFMAX2 = 1.0 / _SFMIN2
 
 
+def _square(A: np.ndarray, what: str) -> np.ndarray:
+    """A float copy of ``A``, checked square and finite."""
+    a = np.array(A, dtype=float)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"{what} needs a square matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("array must not contain infs or NaNs")
+    return a
+
+
 def balance_scaling(A: np.ndarray) -> np.ndarray:
     """The diagonal scaling ``d`` (powers of two) of LAPACK ``dgebal(JOB='S')``:
     ``A * d[None, :] / d[:, None]`` has rows and columns of nearly equal 2-norm."""
-    a = np.array(A, dtype=float)
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise ValueError(f"balancing needs a square matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError("array must not contain infs or NaNs")
+    a = _square(A, "balancing")
     n = a.shape[0]
     scale = np.ones(n)
     noconv = n > 0
@@ -88,11 +94,7 @@ def lu_factor(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(lu, piv)``: ``P A = L U`` with unit lower ``L`` and upper ``U`` packed in ``lu``;
     row ``k`` was swapped with row ``piv[k]`` at step ``k`` (LAPACK's ``ipiv``, from 0).
     A zero pivot is left in place (``U`` singular): the caller checks ``diag(lu)``."""
-    lu = np.array(A, dtype=float)
-    if lu.ndim != 2 or lu.shape[0] != lu.shape[1]:
-        raise ValueError(f"LU needs a square matrix, got shape {lu.shape}")
-    if not np.all(np.isfinite(lu)):
-        raise ValueError("array must not contain infs or NaNs")
+    lu = _square(A, "LU")
     n = lu.shape[0]
     piv = np.arange(n)
     for k in range(n):

@@ -37,39 +37,17 @@ def method_record(method: Any) -> Any:
 
 
 def method_program(meth: Any, T: float, rnd) -> dict:
-    """The arrays of ``sdpkit.precision._simulate._program``, coefficients rounded by ``rnd``."""
-    from .. import integration as integ
-    from ..integration import PredictorCorrector, RungeKutta
+    """The arrays of the simulator's method program (:func:`sdpkit.precision._program.method_arrays`),
+    coefficients rounded by ``rnd``."""
+    from ..precision._program import method_arrays
 
-    def arr(v):
-        return np.array([float(x) for x in v], dtype=float)
-
-    z1, z2 = np.zeros(1), np.zeros(2)
-    if isinstance(meth, RungeKutta):
-        kind, pa, pc, ca, cc = 3, z1, z1, z1, z2
-        tab = meth
-    else:
-        tab = integ.REGISTRY["rk4"]
-        if isinstance(meth, PredictorCorrector):
-            p, c = meth.predictor, meth.corrector
-            kind, pa, pc, ca, cc = 1, arr(p.alpha), T * arr(p.beta[1:]), arr(c.alpha), T * arr(c.beta)
-        elif meth.implicit:
-            raise ValueError(f"{meth.name} is implicit (an iteration per frame) and is not exported in rounded "
-                             "arithmetic; use an explicit formula, a predictor-corrector or a Runge-Kutta method")
-        else:
-            kind, pa, pc, ca, cc = 0, arr(meth.alpha), T * arr(meth.beta[1:]), z1, z2
-    R = max(pa.size, pc.size, ca.size, cc.size) + 1
-    vT = -T * np.arange(1, R + 1, dtype=float)
-    s = tab.stages
-    aT = np.zeros((s, s))
-    for i, row in enumerate(tab.a):
-        for j, v in enumerate(row):
-            aT[i, j] = T * float(v)
-    g, w = tab.weights
-    gT = T * g.numerator / g.denominator
+    a = method_arrays(meth, T)
+    if a.kind == 2:
+        raise ValueError(f"{meth.name} is implicit (an iteration per frame) and is not exported in rounded "
+                         "arithmetic; use an explicit formula, a predictor-corrector or a Runge-Kutta method")
     r = {k: rnd(np.asarray(v, dtype=float)) for k, v in
-         (("pa", pa), ("pc", pc), ("ca", ca), ("cc", cc), ("vT", vT), ("aT", aT))}
-    return dict(kind=kind, R=R, w=np.array(w, dtype=float), gT=float(rnd(np.array([gT]))[0]),
+         (("pa", a.pa), ("pc", a.pc), ("ca", a.ca), ("cc", a.cc), ("vT", a.vT), ("aT", a.aT))}
+    return dict(kind=a.kind, R=a.R, w=a.w, gT=float(rnd(np.array([a.gT]))[0]),
                 T=float(rnd(np.array([T]))[0]), **r)
 
 

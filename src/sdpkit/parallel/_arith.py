@@ -24,22 +24,15 @@ __all__ = ["format_params", "o_add", "o_div", "o_mul", "o_sqrt", "o_store", "o_s
 def format_params(fmt: Any, rounding: str = "nearest", rng: Any = None) -> tuple[np.ndarray, np.ndarray, str, str]:
     """``(fp, st, format name, rounding name)`` for a format spec or ``"native-float64"``."""
     from ..precision import get_format
-    from ..precision._formats import canonical_rounding, rounding_code
-    from ..precision._ops import seed_state
+    from ..precision._formats import canonical_rounding
+    from ..precision._ops import emulated_ops
 
     if isinstance(fmt, str) and fmt.strip().lower() in ("native-float64", "native"):
         return np.array([53, -1022, 1023, 1, 0, 0, 1], dtype=np.int64), np.zeros(1, np.uint64), "native-float64", "nearest"
-    f = get_format(fmt)
     r = canonical_rounding(rounding)
-    code = rounding_code(r)
-    if code == K.STOCHASTIC:
-        if rng is None:
-            raise ValueError("stochastic rounding needs rng= (a numpy.random.Generator or an integer seed)")
-        st = seed_state(rng)
-    else:
-        st = np.zeros(1, dtype=np.uint64)
-    t, emin, emax, sub, sat = f.params
-    return np.array([t, emin, emax, sub, sat, code, 0], dtype=np.int64), st, f.name, r
+    o = emulated_ops(fmt, r, rng)  # the format's integers, the mode, the stochastic stream's state
+    return (np.array([o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, 0], dtype=np.int64), o.state,
+            get_format(fmt).name, r)
 
 
 @njit(cache=True, error_model="numpy")

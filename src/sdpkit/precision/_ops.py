@@ -222,22 +222,18 @@ def _ol_func(fname: str):
     return ol
 
 
-def _ol_atan2(o, a, b):
-    kind = _kind(o)
-    if kind == "64":
-        return lambda o, a, b: math.atan2(a, b)
-    if kind is not None:
-        return lambda o, a, b: o.store(math.atan2(a, b))
-    return None
+def _ol_func2(fname: str):
+    fn = getattr(math, fname)
 
+    def ol(o, a, b):
+        kind = _kind(o)
+        if kind == "64":
+            return lambda o, a, b: fn(a, b)
+        if kind is not None:
+            return lambda o, a, b: o.store(fn(a, b))
+        return None
 
-def _ol_pow(o, a, b):
-    kind = _kind(o)
-    if kind == "64":
-        return lambda o, a, b: math.pow(a, b)
-    if kind is not None:
-        return lambda o, a, b: o.store(math.pow(a, b))
-    return None
+    return ol
 
 
 for _cls in (types.NamedTuple, types.NamedUniTuple):
@@ -245,8 +241,8 @@ for _cls in (types.NamedTuple, types.NamedUniTuple):
     overload_method(_cls, "sqrt", inline="always")(_ol_sqrt)
     overload_method(_cls, "neg", inline="always")(_ol_neg)
     overload_method(_cls, "abs", inline="always")(_ol_abs)
-    overload_method(_cls, "atan2")(_ol_atan2)
-    overload_method(_cls, "pow")(_ol_pow)
+    overload_method(_cls, "atan2")(_ol_func2("atan2"))
+    overload_method(_cls, "pow")(_ol_func2("pow"))
     for _f in _UNARY:
         overload_method(_cls, _f)(_ol_func(_f))
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -22,7 +22,8 @@ from .. import integration as integ
 from ..integration import PredictorCorrector, RungeKutta
 from . import _kernels as K
 
-__all__ = ["get_integrator", "integrators", "operator_integrator", "input_samples", "program", "Storage", "mix63"]
+__all__ = ["get_integrator", "integrators", "operator_integrator", "input_samples", "method_arrays", "program", "Storage",
+           "mix63"]
 
 #: at most this many values in one simulated trajectory (n_steps + 1) * n_states
 MAX_VALUES = 2**28
@@ -187,9 +188,13 @@ class Storage:
     def scalar(self, v: float) -> float:
         return float(self.coef(np.array([v]))[0])
 
-    def samples(self, a: np.ndarray, index: np.ndarray, lane: int) -> np.ndarray:
-        """``a`` with ``index`` (same shape) the global index of each value."""
-        return self._round(a, self._bits(self.keys[1], 4 * np.asarray(index).ravel() + lane))
+    def samples(self, a: np.ndarray, index: Any, lane: int) -> np.ndarray:
+        """``a`` with ``index`` (same shape) the global index of each value, or a function
+        returning it (called for stochastic rounding only: the other modes need no bits)."""
+        if self.code != K.STOCHASTIC:
+            return self._round(a, np.zeros(1, dtype=np.int64))
+        idx = index() if callable(index) else index
+        return self._round(a, self._bits(self.keys[1], 4 * np.asarray(idx).ravel() + lane))
 
 
 def sample_index(k0: int, N: int, m: int, n_stage: int = 0, stage: int = 0) -> np.ndarray:
@@ -199,12 +204,27 @@ def sample_index(k0: int, N: int, m: int, n_stage: int = 0, stage: int = 0) -> n
     return (k * max(n_stage, 1) + stage) * m + np.arange(m, dtype=np.int64)[None, :]
 
 
-def program(m: Any, T: float, store: Storage, tol: float):
-    """The method as the arrays of the compiled loop, coefficients stored by ``store``.
+class MethodArrays(NamedTuple):
+    """A method as the arrays of the compiled loop, before storage rounding (see
+    :mod:`sdpkit.precision._loopsrc`): ``kind`` 0 explicit multistep, 1 PECE, 2 implicit,
+    3 Runge-Kutta; ``tab`` the Runge-Kutta tableau (RK4's, the start-up's, for kinds 0..2)."""
 
-    Returns ``(prog, aT, w, sc, cs)``: see :mod:`sdpkit.precision._loopsrc`; ``cs`` are
-    the stage offsets (other than 0 and 1) at which the input is sampled.
-    """
+    kind: int
+    pa: np.ndarray
+    pc: np.ndarray
+    ca: np.ndarray
+    cc: np.ndarray
+    R: int
+    vT: np.ndarray
+    aT: np.ndarray
+    w: np.ndarray
+    gT: float
+    tab: Any
+
+
+def method_arrays(m: Any, T: float) -> MethodArrays:
+    """The method ``m`` at step ``T`` as loop arrays (the one home of this layout: the
+    simulator's :func:`program` and the C export of :mod:`sdpkit.codegen` both use it)."""
     def arr(v):
         return np.array([float(x) for x in v], dtype=float)
 
@@ -230,11 +250,21 @@ def program(m: Any, T: float, store: Storage, tol: float):
             aT[i, j] = T * float(v)
     g, w = tab.weights
     gT = T * g.numerator / g.denominator
-    cs = sorted({float(c) for c in tab.c if c not in (0, 1)})
-    sc = np.array([-1 if c == 0 else (-2 if c == 1 else cs.index(float(c))) for c in tab.c], dtype=np.int64)
+    return MethodArrays(kind, pa, pc, ca, cc, R, vT, aT, np.array(w, dtype=float), gT, tab)
+
+
+def program(m: Any, T: float, store: Storage, tol: float):
+    """The method as the arrays of the compiled loop, coefficients stored by ``store``.
+
+    Returns ``(prog, aT, w, sc, cs)``: see :mod:`sdpkit.precision._loopsrc`; ``cs`` are
+    the stage offsets (other than 0 and 1) at which the input is sampled.
+    """
+    a = method_arrays(m, T)
+    cs = sorted({float(c) for c in a.tab.c if c not in (0, 1)})
+    sc = np.array([-1 if c == 0 else (-2 if c == 1 else cs.index(float(c))) for c in a.tab.c], dtype=np.int64)
     r = store.coef
-    prog = (int(kind), r(pa), r(pc), r(ca), r(cc), r(vT), store.scalar(gT), store.scalar(T), float(tol))
-    return prog, r(aT), np.array(w, dtype=float), sc, cs
+    prog = (int(a.kind), r(a.pa), r(a.pc), r(a.ca), r(a.cc), r(a.vT), store.scalar(a.gT), store.scalar(T), float(tol))
+    return prog, r(a.aT), a.w, sc, cs
 
 
 def startup_of(startup: Any, m: Any) -> tuple[str, int, int]:

@@ -221,10 +221,11 @@ class _Run:
 
 def _inputs(u, run: _Run, N, cs, m_in, store: Storage):
     tk = run.times(N)
-    U = store.samples(input_samples(u, tk, m_in), sample_index(run.k0, N, m_in), 0)
+    U = store.samples(input_samples(u, tk, m_in), lambda: sample_index(run.k0, N, m_in), 0)
     if cs:
         Uc = np.stack([store.samples(input_samples(u, tk + c * run.T, m_in),
-                                     sample_index(run.k0, N, m_in, len(cs), i), 1) for i, c in enumerate(cs)])
+                                     lambda i=i: sample_index(run.k0, N, m_in, len(cs), i), 1)
+                       for i, c in enumerate(cs)])
     else:
         Uc = np.zeros((1, tk.size, m_in))
     return tk, np.ascontiguousarray(U), np.ascontiguousarray(Uc)
