@@ -7,8 +7,9 @@ Measured (issue #17, targets in brackets):
 - a whole ``sdp discretize --method tustin`` command, warm (bytecode and numba caches
   filled by an untimed first run) [< 0.6 s];
 - ``sdp wordlength examples/short_period.toml``, warm [< 2.5 s];
-- the first ``sdp run examples/autopilot.toml`` after installing: an empty numba cache
-  (``NUMBA_CACHE_DIR`` pointed at a new folder), then the same command warm [< 12 s].
+- the first ``sdp run examples/autopilot.toml`` after installing: empty numba and sdpkit
+  caches (``NUMBA_CACHE_DIR`` and ``SDPKIT_CACHE_DIR`` pointed at a new folder), then the
+  same command warm [< 12 s].
 
 Each is the median of ``--repeat`` runs, as wall-clock seconds and as CPU seconds of the
 child (user + system, from ``resource.getrusage``): on a shared machine the wall time
@@ -84,7 +85,8 @@ def main() -> None:
         rows.append(("sdp wordlength short_period.toml (warm)", w, c,
                      f"target < 2.5 s: {'met' if w < 2.5 else 'missed'}"))
         with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
-            cold = dict(env, NUMBA_CACHE_DIR=cache)
+            # a first run after installing: numba's cache and sdpkit's generated-module cache empty
+            cold = dict(env, NUMBA_CACHE_DIR=cache, SDPKIT_CACHE_DIR=os.path.join(cache, "sdpkit"))
             run = SDP + ["run", str(ROOT / "examples" / "autopilot.toml"), "--out", out]
             w, c = timed(run, cold)
             rows.append(("sdp run autopilot.toml, first (empty numba cache)", w, c,

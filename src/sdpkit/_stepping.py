@@ -310,6 +310,9 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
                 bad = done + int(b)
         else:
             Bs, Us = _stage_inputs(model, rest, t[done:], sigs)
+            if Bs.flags.writeable:  # read-only like the model's matrices: one compiled specialization
+                Bs = Bs.view()
+                Bs.flags.writeable = False
             x0 = np.array(st.x, dtype=float)
             xout = np.empty_like(x0)
             Y, X, b = kernels.ss_filter_final(model.A, Bs, model.C, model.D, Us, x0, xout)[:3]

@@ -7,10 +7,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
-import scipy.signal as sig
+
+if TYPE_CHECKING:
+    import scipy.signal as sig
+else:  # imported on first use (about 0.6 s): loading the designers registers them only
+    from .._lazy import lazy_module
+
+    sig = lazy_module("scipy.signal")
 
 from .. import kernels
 from ..model import DiscreteModel

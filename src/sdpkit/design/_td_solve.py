@@ -22,11 +22,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg as sla
-import scipy.sparse as sp
-from scipy.optimize import linprog, minimize
+
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+    import scipy.optimize as opt
+    import scipy.sparse as sp
+else:  # imported on first use: a project that only names a designer method pays nothing
+    from .._lazy import lazy_module
+
+    sla = lazy_module("scipy.linalg")
+    sp = lazy_module("scipy.sparse")
+    opt = lazy_module("scipy.optimize")
 
 __all__ = ["LinearSolution", "CRITERIA", "solve_linear", "epigraph_nlp", "criterion_value", "constrained_lstsq"]
 
@@ -120,7 +129,7 @@ def _qr_lstsq(P: np.ndarray, r: np.ndarray, eq) -> np.ndarray:
 
 
 def _lp(c, A_ub, b_ub, A_eq, b_eq, bounds):
-    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=_HIGHS)
+    res = opt.linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=_HIGHS)
     if res.status != 0:
         raise ValueError(f"the linear program of the design failed: {res.message}")
     return res
@@ -334,7 +343,7 @@ def epigraph_nlp(P: np.ndarray, r: np.ndarray, eq: tuple[np.ndarray, float] | No
                      "jac": lambda x: np.concatenate([gs, [0.0]]).reshape(1, -1)})
     cost = np.zeros(p + 1)
     cost[-1] = 1.0
-    res = minimize(lambda x: x[-1], x0, jac=lambda x: cost, constraints=cons, method="SLSQP",
+    res = opt.minimize(lambda x: x[-1], x0, jac=lambda x: cost, constraints=cons, method="SLSQP",
                    options={"maxiter": maxiter, "ftol": ftol})
     theta = res.x[:-1] / cn * rs
     return LinearSolution(theta, criterion_value(P @ theta - r, "minmax"), f"slsqp-epigraph ({res.message})",
