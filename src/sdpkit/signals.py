@@ -29,6 +29,8 @@ else:
 
     sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
 
+from ._validate import real_number
+
 __all__ = [
     "Signal",
     "Step",
@@ -48,14 +50,7 @@ __all__ = [
 ]
 
 
-def _finite(x: Any, what: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise TypeError(f"{what} must be a real number, got {x!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{what} must be finite, got {v}")
-    return v
+_finite = real_number
 
 
 class Signal:
