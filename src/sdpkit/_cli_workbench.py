@@ -12,10 +12,8 @@ from typing import Any
 
 import typer
 
+from ._cli_options import DEN_HELP, NUM_HELP, PERIOD_HELP, SIGNAL, SYSTEM, with_options  # noqa: F401 (re-exported)
 from .cli import ASCENDING_Z, DESCENDING_Z, emit_json, parse_floats, user_errors
-
-NUM_HELP = "numerator coefficients, space- or comma-separated (descending powers of s unless --ascending)"
-DEN_HELP = "denominator coefficients, space- or comma-separated"
 
 
 def system_from_cli(num: str, den: str, ascending: bool):
@@ -37,6 +35,18 @@ def input_from_cli(kind: str, amplitude: float, frequency: float, phase: float =
     if kind == "sine":
         return signal_from_spec({"kind": "sine", "amplitude": amplitude, "frequency": frequency, "phase": phase})
     raise ValueError(f"--input must be step, ramp or sine, got {kind!r}")
+
+
+def coefficient_table(title: str, num: Any, den: Any):
+    """A rich table of a discrete model's ``num``/``den`` by power of ``z^-1`` (10 digits)."""
+    from rich.table import Table
+
+    t = Table(title=title)
+    for c in ("power of z", "numerator", "denominator"):
+        t.add_column(c)
+    for i, (a, b) in enumerate(zip(num, den)):
+        t.add_row(f"z^-{i}", f"{a:.10g}", f"{b:.10g}")
+    return t
 
 
 @contextmanager
@@ -164,12 +174,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
     @app.command("discretize")
     @user_errors
+    @with_options(system=SYSTEM)
     def discretize_cmd(
-        num: str = typer.Option(..., "--num", help=NUM_HELP),
-        den: str = typer.Option(..., "--den", help=DEN_HELP),
-        T: float = typer.Option(..., "--T", help="sampling period in seconds"),
+        system,
+        T: float = typer.Option(..., "--T", help=PERIOD_HELP),
         method: str = typer.Option("zoh", "--method", help="method name (see `sdp methods`)"),
-        ascending: bool = typer.Option(False, "--ascending", help="coefficients in ascending powers of s (the report's order)"),
         prewarp: float | None = typer.Option(None, "--prewarp", help="Tustin prewarp frequency (rad/s)"),
         coefficients: str | None = typer.Option(None, "--coefficients", help="operator coefficients lambda_N..lambda_0"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
@@ -178,7 +187,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         from .methods import discretize
 
         with sdpkit_notes() as notes:
-            s = system_from_cli(num, den, ascending)
+            s = system_from_cli(system.num, system.den, system.ascending)
             opts = {}
             if prewarp is not None:
                 opts["prewarp"] = prewarp
@@ -195,19 +204,13 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         for w in notes:
             typer.echo(f"warning: {w}", err=True)
         from rich.console import Console
-        from rich.table import Table
 
-        t = Table(title=f"{m.method} at T = {T:g} s  ({'stable' if m.stable else 'UNSTABLE'})")
-        t.add_column("power of z")
-        t.add_column("numerator")
-        t.add_column("denominator")
-        for i, (a, b) in enumerate(zip(m.num, m.den)):
-            t.add_row(f"z^-{i}", f"{a:.10g}", f"{b:.10g}")
-        Console().print(t)
+        Console().print(coefficient_table(f"{m.method} at T = {T:g} s  ({'stable' if m.stable else 'UNSTABLE'})",
+                                          m.num, m.den))
 
-    def _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase):
-        s = system_from_cli(num, den, ascending)
-        inp = input_from_cli(input_, amplitude, frequency, phase)
+    def _sweep_args(system, methods_, periods, signal):
+        s = system_from_cli(system.num, system.den, system.ascending)
+        inp = input_from_cli(signal.input, signal.amplitude, signal.frequency, signal.phase)
         names = [m for m in methods_.replace(" ", ",").split(",") if m]
         return s, inp, names, parse_floats(periods, "--periods")
 
@@ -227,16 +230,12 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
     @app.command("sweep")
     @user_errors
+    @with_options(system=SYSTEM, signal=SIGNAL)
     def sweep_cmd(
-        num: str = typer.Option(..., "--num", help=NUM_HELP),
-        den: str = typer.Option(..., "--den", help=DEN_HELP),
+        system,
         methods_: str = typer.Option("zoh,tustin,matched", "--methods", help="comma-separated method names"),
         periods: str = typer.Option(..., "--periods", help="sampling periods in seconds, comma-separated"),
-        ascending: bool = typer.Option(False, "--ascending", help="coefficients in ascending powers of s"),
-        input_: str = typer.Option("step", "--input", help="step, ramp or sine"),
-        amplitude: float = typer.Option(1.0, "--amplitude", help="amplitude (the slope for a ramp)"),
-        frequency: float = typer.Option(1.0, "--frequency", help="sine frequency in rad/s"),
-        phase: float = typer.Option(0.0, "--phase", help="sine phase in rad"),
+        signal=None,
         t_final: float = typer.Option(10.0, "--t-final", help="horizon in seconds"),
         index: str = typer.Option("mse", "--index", help="error index (comma-separated for several)"),
         reference_method: str = typer.Option("exact", "--reference", help="exact or rk4 (the report's ideal)"),
@@ -256,7 +255,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         idx = [i for i in index.replace(" ", ",").split(",") if i]
         spec = executor_from_cli(scheduler, serial, workers)
         with sdpkit_notes() as notes, executor_session(spec, workers) as ex:
-            s, inp, names, Ts = _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase)
+            s, inp, names, Ts = _sweep_args(system, methods_, periods, signal)
             res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method, progress=show_progress(json_out, quiet),
                         executor=ex)
             rec = res.recommend(budget) if budget is not None else None
@@ -293,17 +292,13 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
     @app.command("recommend")
     @user_errors
+    @with_options(system=SYSTEM, signal=SIGNAL)
     def recommend_cmd(
-        num: str = typer.Option(..., "--num", help=NUM_HELP),
-        den: str = typer.Option(..., "--den", help=DEN_HELP),
+        system,
         budget: str = typer.Option(..., "--budget", help="error budget, e.g. mse=1e-4 or max=1e-3,mse=1e-5"),
         methods_: str = typer.Option("zoh,tustin,matched,rk4", "--methods", help="comma-separated method names"),
         periods: str = typer.Option(..., "--periods", help="starting grid of sampling periods (s), comma-separated"),
-        ascending: bool = typer.Option(False, "--ascending", help="coefficients in ascending powers of s"),
-        input_: str = typer.Option("step", "--input", help="step, ramp or sine"),
-        amplitude: float = typer.Option(1.0, "--amplitude", help="amplitude (the slope for a ramp)"),
-        frequency: float = typer.Option(1.0, "--frequency", help="sine frequency in rad/s"),
-        phase: float = typer.Option(0.0, "--phase", help="sine phase in rad"),
+        signal=None,
         t_final: float = typer.Option(10.0, "--t-final", help="horizon in seconds"),
         json_out: bool = typer.Option(False, "--json", help="print JSON"),
         quiet: bool = quiet_option(),
@@ -314,7 +309,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
         bud = parse_budget(budget)
         with sdpkit_notes() as notes:
-            s, inp, names, Ts = _sweep_args(num, den, ascending, methods_, periods, input_, amplitude, frequency, phase)
+            s, inp, names, Ts = _sweep_args(system, methods_, periods, signal)
             res = sweep(s, names, Ts, [inp], indices=list(bud), t_final=t_final, progress=show_progress(json_out, quiet))
             rec = res.recommend(bud)
         if json_out:

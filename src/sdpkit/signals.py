@@ -80,15 +80,31 @@ class Signal:
         return SumSignal(tuple(a) + tuple(b))
 
 
+class _Scaled(Signal):
+    """A unit signal times one number, the field named by ``_scale`` (step: amplitude, ramp:
+    slope): its check, its label (``step``, ``step(2)``) and its spec."""
+
+    _scale: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, self._scale, _finite(getattr(self, self._scale), f"{self.kind} {self._scale}"))
+
+    @property
+    def label(self) -> str:
+        v = getattr(self, self._scale)
+        return self.kind if v == 1 else f"{self.kind}({v:g})"
+
+    def spec(self):
+        return {"kind": self.kind, self._scale: getattr(self, self._scale)}
+
+
 @dataclass(frozen=True)
-class Step(Signal):
+class Step(_Scaled):
     """``u(t) = amplitude`` for ``t >= 0``."""
 
     amplitude: float = 1.0
     kind = "step"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _finite(self.amplitude, "step amplitude"))
+    _scale = "amplitude"
 
     def _eval(self, t):
         return np.full_like(t, self.amplitude, dtype=float)
@@ -96,36 +112,20 @@ class Step(Signal):
     def generator(self):
         return np.zeros((1, 1)), np.ones((1, 1)), np.array([self.amplitude])
 
-    @property
-    def label(self) -> str:
-        return "step" if self.amplitude == 1 else f"step({self.amplitude:g})"
-
-    def spec(self):
-        return {"kind": "step", "amplitude": self.amplitude}
-
 
 @dataclass(frozen=True)
-class Ramp(Signal):
+class Ramp(_Scaled):
     """``u(t) = slope * t`` for ``t >= 0``."""
 
     slope: float = 1.0
     kind = "ramp"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "slope", _finite(self.slope, "ramp slope"))
+    _scale = "slope"
 
     def _eval(self, t):
         return self.slope * t
 
     def generator(self):
         return np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[1.0, 0.0]]), np.array([0.0, self.slope])
-
-    @property
-    def label(self) -> str:
-        return "ramp" if self.slope == 1 else f"ramp({self.slope:g})"
-
-    def spec(self):
-        return {"kind": "ramp", "slope": self.slope}
 
 
 @dataclass(frozen=True)

@@ -81,48 +81,31 @@ def model_from_cli(file: Path | None, num: str | None, den: str | None, ascendin
     return discretize(system, T, method or "zoh", **opts), {}
 
 
-def _common():
-    return {
-        "file": typer.Argument(None, help="project file ([system]) or nonlinear model file (TOML)"),
-        "num": typer.Option(None, "--num", help="numerator coefficients (descending powers of s unless --ascending)"),
-        "den": typer.Option(None, "--den", help="denominator coefficients"),
-        "ascending": typer.Option(False, "--ascending", help="coefficients in ascending powers of s"),
-        "T": typer.Option(None, "--T", help="sampling period (frame time) in seconds"),
-        "method": typer.Option(None, "--method", help="method (see `sdp methods`; default zoh, ab2 for model files)"),
-        "prewarp": typer.Option(None, "--prewarp", help="Tustin prewarp frequency (rad/s)"),
-        "coefficients": typer.Option(None, "--coefficients", help="operator coefficients (method operator)"),
-        "lambdas": typer.Option(None, "--lambdas", help="nonlinear model files: integration operator lambdas, newest first"),
-        "startup": typer.Option(None, "--startup", help="multistep start-up, as simulate's startup= (rk4 = default, repeat = steady, euler, zero)"),
-        "arith": typer.Option("double", "--arith", help="double, float or a fixed-point word Qm.n (e.g. Q15.16)"),
-        "name": typer.Option("model", "--name", help="C prefix of the generated names (a C identifier)"),
-        "form": typer.Option("auto", "--form", help="linear models: sos, ss or auto"),
-        "out": typer.Option(..., "--out", help="output folder (created)"),
-        "json_out": typer.Option(False, "--json", help="print JSON"),
-    }
+def exported_code(m: Any) -> tuple[Any, dict, Any]:
+    """``(model, options, code)`` for the model options ``m`` of :data:`sdpkit._cli_options.MODEL`:
+    the model (see :func:`model_from_cli`), the nonlinear export options and its C code."""
+    from . import export_c
+
+    model, opts = model_from_cli(m.file, m.num, m.den, m.ascending, m.T, m.method, m.prewarp, m.coefficients,
+                                 m.lambdas, m.startup)
+    code = (export_c(model, m.arith, name=m.name, **opts) if opts else
+            export_c(model, m.arith, name=m.name, form=m.form, startup=m.startup))
+    return model, opts, code
 
 
 def register(app: typer.Typer, design_app: typer.Typer) -> None:
     app.add_typer(export_app, name="export")
-    d = _common()
+    from .._cli_options import MODEL, with_options
+
+    out_option = typer.Option(..., "--out", help="output folder (created)")
+    json_option = typer.Option(False, "--json", help="print JSON")
 
     @export_app.command("c")
     @user_errors
-    def export_c_cmd(
-        file: Path | None = d["file"], num: str | None = d["num"], den: str | None = d["den"],
-        ascending: bool = d["ascending"], T: float | None = d["T"], method: str | None = d["method"],
-        prewarp: float | None = d["prewarp"], coefficients: str | None = d["coefficients"],
-        lambdas: str | None = d["lambdas"], startup: str | None = d["startup"],
-        arith: str = d["arith"], name: str = d["name"], form: str = d["form"], out: Path = d["out"],
-        json_out: bool = d["json_out"],
-    ):
+    @with_options(model=MODEL)
+    def export_c_cmd(model, out: Path = out_option, json_out: bool = json_option):
         """Write NAME.h and NAME.c (C99: NAME_init, NAME_reset, NAME_step) into --out."""
-        from . import export_c
-
-        model, opts = model_from_cli(file, num, den, ascending, T, method, prewarp, coefficients, lambdas, startup)
-        if opts:
-            code = export_c(model, arith, name=name, **opts)
-        else:
-            code = export_c(model, arith, name=name, form=form, startup=startup)
+        _, _, code = exported_code(model)
         paths = code.write(out)
         info = {"files": [str(p) for p in paths], **dict(code.info)}
         if json_out:
@@ -133,22 +116,13 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
 
     @export_app.command("fmu")
     @user_errors
-    def export_fmu_cmd(
-        file: Path | None = d["file"], num: str | None = d["num"], den: str | None = d["den"],
-        ascending: bool = d["ascending"], T: float | None = d["T"], method: str | None = d["method"],
-        prewarp: float | None = d["prewarp"], coefficients: str | None = d["coefficients"],
-        lambdas: str | None = d["lambdas"], startup: str | None = d["startup"],
-        arith: str = d["arith"], name: str = d["name"], form: str = d["form"], out: Path = d["out"],
-        json_out: bool = d["json_out"],
-    ):
+    @with_options(model=MODEL)
+    def export_fmu_cmd(model, out: Path = out_option, json_out: bool = json_option):
         """Write NAME.fmu (FMI 2.0 co-simulation, sources and a binary for this platform) into --out."""
-        from . import export_c
         from ._fmu import build_fmu
 
-        model, opts = model_from_cli(file, num, den, ascending, T, method, prewarp, coefficients, lambdas, startup)
-        code = (export_c(model, arith, name=name, **opts) if opts else
-                export_c(model, arith, name=name, form=form, startup=startup))
-        path = build_fmu(code, Path(out) / f"{name}.fmu")
+        _, _, code = exported_code(model)
+        path = build_fmu(code, Path(out) / f"{model.name}.fmu")
         if json_out:
             emit_json({"fmu": str(path), **dict(code.info)})
             return

@@ -29,28 +29,9 @@ import numpy as np
 from .._validate import positive_number
 from ._ccode import Arith, CCode, arith_spec, c_double, check_name
 from ._linear import common_header
+from ._nonlinear_steps import step_plan
 
 __all__ = ["export_nonlinear"]
-
-RK4 = """static void rk4({name}_state *s, const double *u, double *d)
-{
-    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX];
-    int i;
-    (void)d;
-    rhs(s->x, u, s->p, k1);
-    for (i = 0; i < NX; i++) xt[i] = s->x[i] + 0.5 * T_ * k1[i];
-    rhs(xt, u, s->p, k2);
-    for (i = 0; i < NX; i++) xt[i] = s->x[i] + 0.5 * T_ * k2[i];
-    rhs(xt, u, s->p, k3);
-    for (i = 0; i < NX; i++) xt[i] = s->x[i] + T_ * k3[i];
-    rhs(xt, u, s->p, k4);
-    for (i = 0; i < NX; i++) s->x[i] = s->x[i] + T_ / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-}
-
-"""
-
-_START = {"rk4": 0, "steady": 1, "euler": 2}
-
 
 def _printer(prefix_of):
     from sympy.printing.c import C99CodePrinter
@@ -91,19 +72,6 @@ def _rhs_lines(impl, printer) -> list[str]:
     return lines
 
 
-def _shared_plan(m: Any, startup: Any) -> dict | None:
-    """The step plan for a record of sdpkit.integration, or None before that package."""
-    try:
-        from ..integration import Multistep, PredictorCorrector, RungeKutta
-    except ImportError:
-        return None
-    if not isinstance(m, (Multistep, PredictorCorrector, RungeKutta)):
-        return None
-    from ._nonlinear_steps import step_plan
-
-    return step_plan(m, startup)
-
-
 def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", T: Any = None, method: Any = "ab2",
                      startup: str = "rk4") -> CCode:
     """C99 for ``model`` (a NonlinearModel from a model file) with ``method`` at ``T``."""
@@ -122,15 +90,9 @@ def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", 
         from ._nlround import export_rounded
 
         return export_rounded(model, a, name=name, T=Tv, method=method, startup=startup)
-    m = integrator(method)
-    plan = _shared_plan(m, startup)
-    if plan is None:  # the loops of sdpkit.nonlinear._integrators before sdpkit.integration
-        if m.kind not in ("operator", "rk", "milne", "hamming"):  # pragma: no cover - registry is closed
-            raise ValueError(f"{m.name} ({m.kind}) is not exported to C; use an operator (lambdas), rk-2, rk-4, milne or hamming")
-        if startup not in _START:
-            raise ValueError(f"unknown start-up {startup!r}; valid: {sorted(_START)}")
-    else:
-        startup = plan["startup"]
+    m = integrator(method)  # a record of sdpkit.integration (the registry is closed)
+    plan = step_plan(m, startup)
+    startup = plan["startup"]
     nx, nu, npar = len(model.states), len(model.inputs), len(model.parameters)
     prefix = {}
     for i, s in enumerate(impl.syms_x):
@@ -144,31 +106,17 @@ def export_nonlinear(model: Any, arith: Any = "double", *, name: str = "model", 
     printer = _printer(prefix)
     rhs = _rhs_lines(impl, printer)
     N = name.upper()
-    if plan is None:
-        lam = m.lambdas if m.kind == "operator" else ()
-        pc = m.kind in ("milne", "hamming")
-        npast = 3 if pc else 0
-        nh = 4 if pc else max(len(lam), 1)
-        nhist = 3 if pc else (len(lam) - 1) if m.kind == "operator" else 0
-        start = _START[startup]
-        if start == 1:
-            nhist = 0
-        kind = m.kind
-    else:
-        lam = tuple(plan["lambdas"])
-        npast = int(plan["npast"])
-        pc = npast > 0
-        nh = int(plan["nh"])
-        nhist = int(plan["nhist"])
-        start = -1
-        kind = getattr(m, "kind", "")
+    lam = tuple(plan["lambdas"])
+    npast = int(plan["npast"])
+    pc = npast > 0
+    nh = int(plan["nh"])
+    kind = getattr(m, "kind", "")
     lo, hi = np.asarray(model.lower, float), np.asarray(model.upper, float)
     prov = [f"nonlinear model: {model.name}", f"states: {', '.join(model.states)}",
             f"inputs: {', '.join(model.inputs) or '(none)'}",
             f"method: {m.name} ({kind}{', lambdas ' + ' '.join(repr(v) for v in lam) if lam else ''}), startup {startup}",
             f"T = {Tv!r} s", "right-hand side: sympy C99 printer after sympy.cse, as the compiled Python rhs",
-            "integrator: the loops of sdpkit.nonlinear._integrators" +
-            (" over the tables of sdpkit.integration" if plan is not None else "")]
+            "integrator: the loops of sdpkit.nonlinear._integrators over the tables of sdpkit.integration"]
     prov += [f"  {k}' = {v}" for k, v in model.equations.items()]
     order = ["binary64, operations in the order of sdpkit.nonlinear._integrators' loops; -ffp-contract=off"]
     head = common_header(name, a, "nonlinear simulation model", prov, order)
@@ -230,86 +178,19 @@ void {name}_step({name}_state *{N}_RESTRICT s, const double *{N}_RESTRICT u, dou
 
 #endif /* {N}_H */
 """
-    if plan is not None:
-        advance = plan["advance"]
-    elif m.kind in ("operator", "milne", "hamming"):
-        sum_terms = "\n".join(f"            acc += {c_double(v)} * s->F[{j}][i];" for j, v in enumerate(lam))
-        startup_step = ("rk4(s, u, d);" if start == 0 else "for (i = 0; i < NX; i++) s->x[i] = s->x[i] + T_ * d[i];")
-        parts = []
-        if start == 1:
-            parts.append("""    if (s->k == 0) {
-        rhs(s->x, u, s->p, d);
-        for (j = 0; j < NH; j++) for (i = 0; i < NX; i++) s->F[j][i] = d[i];
-    }""")
-        if nhist > 0:
-            parts.append(f"""    if (s->k < {nhist}) {{
-        rhs(s->x, u, s->p, d);
-        for (i = 0; i < NX; i++) s->F[{nhist} - s->k][i] = d[i];
-        {startup_step}
-    }} else""")
-        shift = ""
-        if nh > 1:
-            cond = "1" if start == 1 else f"s->k > {nhist}"
-            shift = f"""
-        if ({cond}) {{
-            for (j = NH - 1; j > 0; j--) for (i = 0; i < NX; i++) s->F[j][i] = s->F[j - 1][i];
-        }}"""
-        if not pc:
-            update = f"""        for (i = 0; i < NX; i++) {{
-            double acc = 0.0;
-{sum_terms}
-            s->x[i] = s->x[i] + T_ * acc;
-        }}"""
-        else:  # the predictor-correctors of _k_pc, PECE
-            corr = ("""            const double x1 = s->k >= 1 ? s->Xp[0][i] : s->X0[i] - T_ * s->F[1][i];
-            xn[i] = x1 + T_ / 3.0 * (fp[i] + 4.0 * s->F[0][i] + s->F[1][i]);""" if m.kind == "milne" else
-                    """            const double x2 = s->k >= 2 ? s->Xp[1][i] : s->X0[i] - (double)(2 - s->k) * T_ * s->F[2][i];
-            xn[i] = (9.0 * s->x[i] - x2) / 8.0 + 3.0 * T_ / 8.0 * (fp[i] + 2.0 * s->F[0][i] - s->F[1][i]);""")
-            update = f"""        {{
-            double xp[NX], fp[NX], xn[NX];
-            for (i = 0; i < NX; i++) {{
-                const double x3 = s->k >= 3 ? s->Xp[2][i] : s->X0[i] - (double)(3 - s->k) * T_ * s->F[3][i];
-                xp[i] = x3 + 4.0 * T_ / 3.0 * (2.0 * s->F[0][i] - s->F[1][i] + 2.0 * s->F[2][i]);
-            }}
-            rhs(xp, u, s->p, fp);
-            for (i = 0; i < NX; i++) {{
-    {corr}
-            }}
-            for (i = 0; i < NX; i++) s->x[i] = xn[i];
-        }}"""
-        parts.append(f"""    {{
-        rhs(s->x, u, s->p, d);{shift}
-        for (i = 0; i < NX; i++) s->F[0][i] = d[i];
-{update}
-    }}""")
-        advance = "\n".join(parts[:-1]) + ("\n" if len(parts) > 1 else "") + parts[-1] if nhist == 0 else \
-            "\n".join(parts[:-2] + [parts[-2] + " " + parts[-1].lstrip()])
-    elif m.order == 4:
-        advance = "    rk4(s, u, d);"
-    else:
-        advance = """    {
-        double k1[NX], k2[NX], xt[NX];
-        rhs(s->x, u, s->p, k1);
-        for (i = 0; i < NX; i++) xt[i] = s->x[i] + T_ * k1[i];
-        rhs(xt, u, s->p, k2);
-        for (i = 0; i < NX; i++) s->x[i] = s->x[i] + 0.5 * T_ * (k1[i] + k2[i]);
-        (void)d;
-    }"""
+    advance = plan["advance"]
     rhs_body = "\n".join(rhs)
     pc_shift = ("    for (i = 0; i < NX; i++) {\n"
                 + "".join(f"        s->Xp[{j}][i] = s->Xp[{j - 1}][i];\n" for j in range(npast - 1, 0, -1))
                 + "        s->Xp[0][i] = y[i];\n    }" if pc else "")
     pc_reset = ("    for (i = 0; i < NX; i++) {\n        s->X0[i] = s->x[i];\n"
                 + "".join(f"        s->Xp[{j}][i] = 0.0;\n" for j in range(npast)) + "    }\n" if pc else "")
-    if plan is not None:
-        rk4_fn = plan["rk4_fn"].replace("{name}", name)
-        if plan.get("past_fn"):
-            rk4_fn += (f"/* x_i(k - j); before t = 0 the start-up's past (x(0) moved back along the oldest row) */\n"
-                       f"static double past(const {name}_state *s, int j, int i)\n{{\n"
-                       f"    if (s->k - j >= 0) return j == 0 ? s->x[i] : s->Xp[j - 1][i];\n"
-                       f"    return s->X0[i] - (double)(j - s->k) * T_ * s->F[{nh} - 1][i];\n}}\n\n")
-    else:
-        rk4_fn = RK4.replace("{name}", name) if "rk4(" in advance else ""
+    rk4_fn = plan["rk4_fn"].replace("{name}", name)
+    if plan.get("past_fn"):
+        rk4_fn += (f"/* x_i(k - j); before t = 0 the start-up's past (x(0) moved back along the oldest row) */\n"
+                   f"static double past(const {name}_state *s, int j, int i)\n{{\n"
+                   f"    if (s->k - j >= 0) return j == 0 ? s->x[i] : s->Xp[j - 1][i];\n"
+                   f"    return s->X0[i] - (double)(j - s->k) * T_ * s->F[{nh} - 1][i];\n}}\n\n")
     source = f"""{common_header(name, a, "nonlinear simulation model", prov[:5], [])}
 #include <math.h>
 #include <float.h>

@@ -14,20 +14,16 @@ __all__ = ["register_fo"]
 
 def register_fo(design_app: typer.Typer) -> None:
     """Add the ``fo`` command to ``sdp design``."""
-    from .._cli_workbench import DEN_HELP, NUM_HELP, system_from_cli
+    from .._cli_options import PERIOD_HELP, STRUCTURE, SYSTEM, with_options
+    from .._cli_workbench import system_from_cli
 
     @design_app.command("fo")
     @user_errors
+    @with_options(system=SYSTEM, structure=STRUCTURE)
     def fo_cmd(
-        num: str = typer.Option(..., "--num", help=NUM_HELP),
-        den: str = typer.Option(..., "--den", help=DEN_HELP),
-        T: float = typer.Option(..., "--T", help="sampling period in seconds"),
-        ascending: bool = typer.Option(False, "--ascending", help="coefficients in ascending powers of s (the report's order)"),
-        zeros: Optional[int] = typer.Option(None, "--zeros", help="NZ: z^-1 factors of the numerator (default NP)"),
-        poles: Optional[int] = typer.Option(None, "--poles", help="NP: z^-1 factors of the denominator (default the system's order)"),
-        complex_poles: Optional[int] = typer.Option(None, "--complex-poles", help="NCP: complex poles among NP (even)"),
-        pole_radius: Optional[float] = typer.Option(None, "--pole-radius", help="free poles in |z| <= r, 0 < r <= 1 (default exp(T max Re s))"),
-        exact_poles: bool = typer.Option(False, "--exact-poles", help="map the system's poles exactly, z = exp(sT)"),
+        system,
+        T: float = typer.Option(..., "--T", help=PERIOD_HELP),
+        structure=None,
         min_phase: bool = typer.Option(False, "--min-phase", help="keep the zeros inside the unit circle"),
         grid: Optional[str] = typer.Option(None, "--grid", help="rad/s: start:stop:count, log:start:stop:count or a list (default 20 points, 0.035..0.7 pi/T)"),
         weights: Optional[str] = typer.Option(None, "--weights", help="'relative' (1/|H|^2) or one weight per frequency"),
@@ -41,14 +37,15 @@ def register_fo(design_app: typer.Typer) -> None:
         from ..cli import parse_floats
         from .fo import fo
 
-        if pole_radius is not None and exact_poles:
+        st = structure
+        if st.pole_radius is not None and st.exact_poles:
             raise ValueError("give either --pole-radius or --exact-poles, not both")
-        s = system_from_cli(num, den, ascending)
+        s = system_from_cli(system.num, system.den, system.ascending)
         w = None
         if weights is not None:
             w = weights.strip() if weights.strip().lower() == "relative" else parse_floats(weights, "--weights")
-        res = fo(s, T, zeros, poles, complex_poles, grid=grid, weights=w, pole_radius=pole_radius,
-                 exact_poles=exact_poles, min_phase=min_phase, optimizer=optimizer, starts=starts, seed=seed,
+        res = fo(s, T, st.zeros, st.poles, st.complex_poles, grid=grid, weights=w, pole_radius=st.pole_radius,
+                 exact_poles=st.exact_poles, min_phase=min_phase, optimizer=optimizer, starts=starts, seed=seed,
                  progress=not (json_out or quiet))
         if json_out:
             d = res.as_dict()
@@ -65,7 +62,7 @@ def register_fo(design_app: typer.Typer) -> None:
         con = Console()
         c = res.cascade
         con.print(f"FO design at T = {T:g} s: NZ = {c.n_zeros}, NP = {c.n_poles}, NCP = {c.n_complex_poles}, "
-                  f"r = {res.radius:.6g}{' (poles mapped exactly)' if exact_poles else ''}")
+                  f"r = {res.radius:.6g}{' (poles mapped exactly)' if st.exact_poles else ''}")
         con.print(f"E = {res.cost:.6g} on {res.grid.size} frequencies {res.grid.min():g}..{res.grid.max():g} rad/s; "
                   f"{res.optimizer}, {res.iterations} iterations, converged: {res.converged}")
         con.print(f"steady state: {res.steady_state}")

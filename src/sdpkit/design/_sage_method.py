@@ -118,18 +118,9 @@ def _criterion(v: Any) -> str:
 
 
 def _input(v: Any):
-    from ..signals import Signal, signal_from_spec
+    from ._td_inputs import input_class  # the TD designer's input classes: one parser
 
-    if isinstance(v, Signal):
-        return v
-    if isinstance(v, str):
-        kind = v.strip().lower()
-        if kind not in ("step", "ramp", "sine"):
-            raise ValueError(f"input must be step, ramp, sine or a signal spec, got {v!r}")
-        return signal_from_spec({"kind": kind})
-    if isinstance(v, Mapping):
-        return signal_from_spec(v)
-    raise ValueError(f"input must be step, ramp, sine or a signal spec, got {v!r}")
+    return input_class(v)
 
 
 def _count(v: Any) -> int:

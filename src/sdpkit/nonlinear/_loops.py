@@ -89,14 +89,27 @@ def _k_rk(x0, U, P, T, a, w, gnum, gden, lo, hi, X):  # pragma: no cover - compi
             rhs(xt, U[k], P, kk)  # noqa: F821
             for i in range(nx):
                 K[st, i] = kk[i]
-        for i in range(nx):
-            acc = 0.0
-            for st in range(s):
-                acc += w[st] * K[st, i]
-            X[k + 1, i] = X[k, i] + gT * acc
+        _k_advance(X, k, w, K, gT)
         if not _k_ok(X[k + 1], lo, hi):
             return k
     return n
+
+
+def _k_advance(X, r, w, M, g):  # pragma: no cover - compiled
+    """``X[r + 1] = X[r] + g * sum_j w[j] M[j]`` (summed in order j = 0, 1, ...: the RK
+    weights over the stages, the operator's lambdas over the history)."""
+    for i in range(X.shape[1]):
+        acc = 0.0
+        for j in range(w.shape[0]):
+            acc += w[j] * M[j, i]
+        X[r + 1, i] = X[r, i] + g * acc
+
+
+def _k_scratch(nx):  # pragma: no cover - compiled
+    """The work rows of the multistep loops: x'(k), the four RK4 start-up stages and a
+    trial state (``d, k1, k2, k3, k4, xt = _k_scratch(nx)``)."""
+    W = np.empty((6, nx))
+    return W[0], W[1], W[2], W[3], W[4], W[5]
 
 
 def _k_start_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):  # pragma: no cover - compiled
@@ -145,33 +158,10 @@ def _k_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):  # 
 
 
 def _k_opc(X, F, p, k0, U, P, T, lam, start, lo, hi, cnt):  # pragma: no cover - compiled
-    """Explicit Adams form ``x(k+1) = x(k) + T sum_j lam[j] f(k-j)`` from row ``p``."""
-    n = X.shape[0] - 1
-    nx = X.shape[1]
-    m = lam.shape[0]
-    nhist = m - 1
-    if start == 1 or start == 3:
-        nhist = 0
-    d = np.empty(nx)
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xt = np.empty(nx)
-    for r in range(p, n):
-        a = r - p + k0
-        if _k_frame(X, F, r, a, nhist, start, U, P, T, d, k1, k2, k3, k4, xt, cnt):
-            if not _k_ok(X[r + 1], lo, hi):
-                return r
-            continue
-        for i in range(nx):
-            s = 0.0
-            for j in range(m):
-                s += lam[j] * F[j, i]
-            X[r + 1, i] = X[r, i] + T * s
-        if not _k_ok(X[r + 1], lo, hi):
-            return r
-    return n
+    """Explicit Adams form ``x(k+1) = x(k) + T sum_j lam[j] f(k-j)`` from row ``p``: the
+    multistep loop's operator mode (the ARSO inner loop)."""
+    z, one = np.zeros(1), np.ones(2)
+    return _k_lmm(X, F, p, k0, U, P, T, z, one, lam, one, z, one, z, one, 3, lam.shape[0] - 1, start, lo, hi, cnt)
 
 
 def _k_operator(x0, U, P, T, lam, start, lo, hi, X):  # pragma: no cover - compiled
@@ -253,24 +243,17 @@ def _k_newton(X, F, r, U, P, T, c, tb, d, xp, fx, fp, Jm, cnt):  # pragma: no co
 def _k_lmm(X, F, p, k0, U, P, T, pa, pas, pb, pbs, ca, cas, cb, cbs, mode, nhist, start, lo, hi, cnt):  # pragma: no cover - compiled
     """General multistep loop from row ``p``: ``mode`` 0 explicit formula (pa, pb); 1 PECE
     with predictor (pa, pb) and corrector (ca, cb); 2 implicit formula (ca, cb),
-    Newton-solved each frame. Each table is integer weights and its scale
+    Newton-solved each frame; 3 the operator form ``x(k+1) = x(k) + T sum_j pb[j] f(k-j)``
+    (float lambdas, :func:`_k_opc`). Each table is integer weights and its scale
     (``*s = (num, den)``), see :func:`lmm_arrays`. ``F`` has :func:`history_rows` rows.
     """
     n = X.shape[0] - 1
     nx = X.shape[1]
     if start == 1 or start == 3:
         nhist = 0
-    d = np.empty(nx)
-    fp = np.empty(nx)
-    xp = np.empty(nx)
-    c = np.empty(nx)
-    fx = np.empty(nx)
+    d, k1, k2, k3, k4, xt = _k_scratch(nx)
+    fp, xp, c, fx, _, _ = _k_scratch(nx)
     Jm = np.empty((nx, nx))
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xt = np.empty(nx)
     gp = T * pbs[0] / pbs[1]
     gc = T * cbs[0] / cbs[1]
     for r in range(p, n):
@@ -279,7 +262,9 @@ def _k_lmm(X, F, p, k0, U, P, T, pa, pas, pb, pbs, ca, cas, cb, cbs, mode, nhist
             if not _k_ok(X[r + 1], lo, hi):
                 return r
             continue
-        if mode == 0:
+        if mode == 3:
+            _k_advance(X, r, pb, F, T)
+        elif mode == 0:
             for i in range(nx):
                 acc, s = _k_formula(X, F, r, i, T, pa, pas, pb, 0.0, False)
                 X[r + 1, i] = acc + gp * s
@@ -332,7 +317,7 @@ def _k_eval(x, u, P):  # pragma: no cover - compiled
 
 
 #: the templates, in definition order, compiled next to each model's rhs
-KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_start_frame, _k_fill, _k_frame, _k_opc, _k_operator, _k_past, _k_formula,
+KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_advance, _k_scratch, _k_start_frame, _k_fill, _k_frame, _k_opc, _k_operator, _k_past, _k_formula,
                     _k_newton, _k_lmm, _k_rms, _k_operator_J, _k_eval)
 
 

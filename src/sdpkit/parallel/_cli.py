@@ -9,28 +9,24 @@ method, P, scheme, format, T, error, predicted_frame_s (per processor) and measu
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typer
 
 
 def register(app: typer.Typer, design_app: typer.Typer) -> None:
+    from .._cli_options import project_group, with_options
     from ..cli import user_errors
 
     @app.command("parallel")
     @user_errors
-    def parallel_cmd(
-        project: Path = typer.Argument(..., help="a TOML project file with a [parallel] table"),
-        json_out: bool = typer.Option(False, "--json", help="print JSON: configurations, answer, best"),
-        out: Path | None = typer.Option(None, "--out", help="also write the study's report into this folder"),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress display (also off with --json)"),
-    ):
+    @with_options(project=project_group("[parallel]", "print JSON: configurations, answer, best"))
+    def parallel_cmd(project):
         """Partitioned simulation on P processors: error, predicted and measured frame time."""
         from .._cli_workbench import run_table_command
         from ._project import study_from_table, study_sections
 
-        study, files = run_table_command(project, "parallel", study_from_table, study_sections,
-                                         json_out=json_out, out=out, quiet=quiet)
+        out = project.out
+        study, files = run_table_command(project.path, "parallel", study_from_table, study_sections,
+                                         json_out=project.json_out, out=out, quiet=project.quiet)
         if study is None:
             return
         from rich.console import Console

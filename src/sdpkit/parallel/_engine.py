@@ -87,22 +87,10 @@ def _t_stage(b, k, s, X, S, Ks, Fh, owner, want, need, rate, scheme, extrap, kin
         return
     kb = k // r
     startup = kind == 0 and kb < n_start
-    if startup:
-        ns = 4
-        ca = ca_4[b]
-        anz = anz_4
-        beta = beta_4
-        cw = cw_4[b]
-        node = node_4
-        c1 = c1_4
+    if startup:  # the RK4 start-up's tables, else the method's
+        ns, ca, anz, beta, cw, node, c1 = 4, ca_4[b], anz_4, beta_4, cw_4[b], node_4, c1_4
     else:
-        ns = ns_m
-        ca = ca_m[b]
-        anz = anz_m
-        beta = beta_m
-        cw = cw_m[b]
-        node = node_m
-        c1 = c1_m
+        ns, ca, anz, beta, cw, node, c1 = ns_m, ca_m[b], anz_m, beta_m, cw_m[b], node_m, c1_m
     if s >= ns:
         return
     n = X.shape[1]

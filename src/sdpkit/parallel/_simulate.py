@@ -223,7 +223,8 @@ def prepare(
     tail = (owner, want, need, rv, code, bool(extrapolate), 0 if m.kind == "multistep" else 1, n_start,
             cms, ca_m, anz_m, beta_m, cw_m, node_m, c1_m, ns_m,
             ca_4, anz_4, beta_4, cw_4, node_4, c1_4, frac, Un, rcls, Pv, Kv)
-    return Prepared(mod, m, part, fname, rname, fp, st0, tk, X, S, Ks, Fh, nst, tail, threads, system.n_cse)
+    return Prepared(mod, m, part, fname, rname, fp, st0, tk, X, S, Ks, Fh, nst, tail, threads, system.n_cse,
+                    scheme, bool(extrapolate))
 
 
 @dataclass
@@ -246,25 +247,15 @@ class Prepared:
     tail: tuple
     threads: int
     n_cse: int
+    scheme: str = "synchronous"
+    extrapolate: bool = False
 
 
-def simulate(
-    system: PartitionedSystem,
-    partition: Any = None,
-    method: Any = "ab2",
-    T: float | None = None,
-    *,
-    t_final: float | None = None,
-    scheme: str = "synchronous",
-    format: Any = "binary64",
-    rounding: str = "nearest",
-    rng: Any = None,
-    extrapolate: bool = False,
-    rates: Sequence[int] | None = None,
-    startup: str = "rk4",
-    threads: int = 0,
-) -> PartitionedRun:
-    """Simulate ``system`` partitioned into blocks, each advanced by ``method``.
+def simulate(system: PartitionedSystem, partition: Any = None, method: Any = "ab2", T: float | None = None,
+             **options: Any) -> PartitionedRun:
+    """Simulate ``system`` partitioned into blocks, each advanced by ``method``; the keyword
+    ``options`` are those of :func:`prepare` (``t_final``, ``scheme``, ``format``,
+    ``rounding``, ``rng``, ``extrapolate``, ``rates``, ``startup``, ``threads``).
 
     ``partition``: a :class:`Partition`, a list of state-index lists (or state names), an
     integer P (automatic partition), or None (P = 1). ``scheme``: ``synchronous``,
@@ -277,8 +268,8 @@ def simulate(
     runs them on that many compiled worker threads (blocks dealt round-robin), with a
     barrier per exchange, and measures the frame time.
     """
-    pr = prepare(system, partition, method, T, t_final=t_final, scheme=scheme, format=format, rounding=rounding,
-                 rng=rng, extrapolate=extrapolate, rates=rates, startup=startup, threads=threads)
+    pr = prepare(system, partition, method, T, **options)
+    threads = pr.threads
     mod, m, part, P = pr.mod, pr.m, pr.part, pr.part.P
     fp, st0, tk, X, S, Ks, Fh, nst, tail = pr.fp, pr.st0, pr.tk, pr.X, pr.S, pr.Ks, pr.Fh, pr.nst, pr.tail
     fname, rname, N, T = pr.fname, pr.rname, pr.X.shape[0] - 1, float(T)
@@ -313,5 +304,5 @@ def simulate(
         polls = int(sum(res))
     X.setflags(write=False)
     tk.setflags(write=False)
-    return PartitionedRun(tk, X, m.name, scheme, fname, rname, T, part, bool(extrapolate),
+    return PartitionedRun(tk, X, m.name, pr.scheme, fname, rname, T, part, pr.extrapolate,
                           int(min(threads, P)) if threads else 0, wall, frame, int(polls))

@@ -11,18 +11,14 @@ from ..cli import emit_json, user_errors
 
 
 def register(app: typer.Typer, design_app: typer.Typer) -> None:
-    from ..codegen._cli import _common, model_from_cli
-
-    d = _common()
+    from .._cli_options import MODEL, with_options
+    from ..codegen._cli import exported_code
 
     @app.command("realtime")
     @user_errors
+    @with_options(model=MODEL)
     def realtime_cmd(
-        file: Path | None = d["file"], num: str | None = d["num"], den: str | None = d["den"],
-        ascending: bool = d["ascending"], T: float | None = d["T"], method: str | None = d["method"],
-        prewarp: float | None = d["prewarp"], coefficients: str | None = d["coefficients"],
-        lambdas: str | None = d["lambdas"], startup: str | None = d["startup"],
-        arith: str = d["arith"], name: str = d["name"], form: str = d["form"],
+        model,
         input_kind: str | None = typer.Option(None, "--input", help="step, ramp, sine or maneuver (default: step; a model file's maneuver)"),
         amplitude: float = typer.Option(1.0, "--amplitude", help="input amplitude (slope for a ramp)"),
         frequency: float = typer.Option(1.0, "--frequency", help="sine frequency, rad/s"),
@@ -34,17 +30,13 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         do_calibrate: bool = typer.Option(False, "--calibrate", help="measure and print the highest sustainable frame rate"),
         margin: float = typer.Option(1.0, "--margin", help="calibration margin (1.0: frame twice the p99.9 need)"),
         out: Path | None = typer.Option(None, "--out", help="folder for the histogram plot and report (optional)"),  # noqa: B008
-        json_out: bool = d["json_out"],
+        json_out: bool = typer.Option(False, "--json", help="print JSON"),
     ):
         """Run the model's C at a fixed frame in real time (compute time, lateness, overruns), or --calibrate."""
         from .. import realtime
         from .._cli_workbench import input_from_cli
 
-        model, opts = model_from_cli(file, num, den, ascending, T, method, prewarp, coefficients, lambdas, startup)
-        from ..codegen import export_c
-
-        code = (export_c(model, arith, name=name, **opts) if opts else
-                export_c(model, arith, name=name, form=form, startup=startup))
+        model, opts, code = exported_code(model)
         kind = input_kind or ("maneuver" if opts else "step")
         if csv is not None:
             if not csv.exists():
