@@ -19,7 +19,9 @@ import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
-__all__ = ["TableReader", "MISSING", "did_you_mean"]
+from .errors import ConfigError
+
+__all__ = ["TableReader", "MISSING", "did_you_mean", "file_error"]
 
 
 class _Missing:
@@ -40,6 +42,20 @@ def did_you_mean(name: Any, valid: Iterable[str], label: str = "") -> str:
     if not close:
         return ""
     return f" ({label!r}: did you mean {close[0]!r}?)" if label else f" (did you mean {close[0]!r}?)"
+
+
+def _span(lo: Any, hi: Any, positive: bool) -> str:
+    """The valid range in words: ``a positive number``, ``in (0, 1]``, ``from 2 to 64``, ``>= 1``."""
+    if positive:
+        return f"in (0, {hi}]" if hi is not None else "a positive number"
+    if lo is not None and hi is not None:
+        return f"from {lo} to {hi}"
+    return f">= {lo}" if lo is not None else f"<= {hi}"
+
+
+def file_error(path: Any, cls: type[Exception] = ConfigError) -> Callable[[str, str], Exception]:
+    """The error factory of a file: ``error(key, problem)`` -> ``cls("PATH: [KEY] problem")``."""
+    return lambda key, problem: cls(f"{path}: [{key}] {problem}")
 
 
 def _is_number(v: Any) -> bool:
@@ -112,12 +128,8 @@ class TableReader:
         return int(self._range(key, v, lo, hi, False))
 
     def _range(self, key: str, v: Any, lo: Any, hi: Any, positive: bool) -> Any:
-        if positive and not v > 0:
-            raise self.fail(key, f"must be a positive number, got {v!r}")
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            rng = (f"from {lo} to {hi}" if lo is not None and hi is not None
-                   else f">= {lo}" if lo is not None else f"<= {hi}")
-            raise self.fail(key, f"must be {rng}, got {v!r}")
+        if (positive and not v > 0) or (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise self.fail(key, f"must be {_span(lo, hi, positive)}, got {v!r}")
         return v
 
     def boolean(self, key: str, *, default: Any = MISSING, required: bool | str = False) -> Any:
@@ -134,6 +146,36 @@ class TableReader:
         return self._checked(key, default, required, lambda v: isinstance(v, str),
                              lambda v: f"must be {what} (a string), got {v!r}")
 
+    def value(self, key: str, convert: Callable[[Any], Any], *, default: Any = MISSING,
+              required: bool | str = False) -> Any:
+        """``convert(value)`` (a library parser: a signal spec, a frequency grid, a method
+        list, ...); a ``ValueError``/``TypeError`` it raises becomes this key's error."""
+        present, v = self._take(key, default, required)
+        if not present:
+            return v
+        try:
+            return convert(v)
+        except ConfigError:
+            raise  # already names its file and table
+        except (ValueError, TypeError) as exc:
+            raise self.fail(key, str(exc)) from None
+
+    def sub(self, key: str, *, required: bool | str = False) -> TableReader | None:
+        """The reader of the sub-table ``key`` (``[name.key]``), or None when it is absent."""
+        present, v = self._take(key, None, required)
+        return TableReader(v, self.where(key), self.error) if present else None
+
+    def subs(self, key: str, *, most: int = 1000, required: bool | str = False) -> list[TableReader] | None:
+        """The readers of an array of tables ``[[name.key]]`` (``name.key[i]`` in errors)."""
+        present, v = self._take(key, None, required)
+        if not present:
+            return None
+        if not isinstance(v, list) or not v:
+            raise self.fail(key, f"must be a non-empty array of tables ([[{self.where(key)}]]), got {v!r}")
+        if len(v) > most:
+            raise self.fail(key, f"has {len(v)} entries; at most {most} are supported")
+        return [TableReader(t, f"{self.where(key)}[{i}]", self.error) for i, t in enumerate(v)]
+
     def _list(self, key: str, default: Any, required: bool | str, most: int, what: str) -> tuple[bool, Any]:
         present, v = self._take(key, default, required)
         if not present:
@@ -145,8 +187,10 @@ class TableReader:
         return True, v
 
     def strings(self, key: str, *, default: Any = MISSING, required: bool | str = False, most: int = 1000,
-                what: str = "names") -> Any:
-        """A non-empty list of strings."""
+                what: str = "names", single: bool = False) -> Any:
+        """A non-empty list of strings (``single``: one string is read as a list of one)."""
+        if single and isinstance(self.table.get(key), str):
+            return [self.table[key]]
         present, v = self._list(key, default, required, most, what)
         if not present:
             return v

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ._schema import TableReader
 from ._validate import as_list
 from .diagnostics import SdpkitWarning
 from .errors import ConfigError
@@ -50,92 +51,118 @@ _KEYS = {"methods", "periods", "inputs", "indices", "t_final", "reference", "res
          "budget", "frequency", "controller", "loop", "frame_delay"}
 
 
+#: the most periods a [study] may sweep (checked before any is made)
+MAX_PERIODS = 10_000
+
+
+def read_periods(r: TableReader, key: str, default: list[float]) -> list[float]:
+    """``key`` of ``r``: a number or list of seconds, or ``{start, stop, count, spacing}``."""
+    if isinstance(r.table.get(key), Mapping):
+        g = r.sub(key)
+        assert g is not None
+        g.only({"start", "stop", "count", "spacing"})
+        a = g.number("start", positive=True, required="the shortest period (s)")
+        b = g.number("stop", positive=True, required="the longest period (s)")
+        n = g.integer("count", lo=1, hi=MAX_PERIODS, required="how many periods")
+        spacing = g.choice("spacing", ["log", "linear"], default="log")
+        if not b > a:
+            raise g.fail("stop", f"must be > start = {a:g}, got {b!r}")
+        return list(np.geomspace(a, b, n) if spacing == "log" else np.linspace(a, b, n))
+    if isinstance(r.table.get(key), (int, float)) and not isinstance(r.table.get(key), bool):
+        return [r.number(key, positive=True)]
+    return r.numbers(key, positive=True, most=MAX_PERIODS, default=default, what="periods in seconds")
+
+
 def parse_periods(v: Any, where: str) -> list[float]:
-    """A list of periods, or ``{start, stop, count, spacing}``."""
-    if isinstance(v, Mapping):
-        d = dict(v)
-        try:
-            a, b, n = float(d.pop("start")), float(d.pop("stop")), int(d.pop("count"))
-        except KeyError as exc:
-            raise ValueError(f"{where}: periods table needs start, stop and count (missing {exc.args[0]!r})") from None
-        spacing = d.pop("spacing", "log")
-        if d:
-            raise ValueError(f"{where}: unknown keys in periods: {sorted(d)}")
-        if not (a > 0 and b > a and n >= 1):
-            raise ValueError(f"{where}: periods need 0 < start < stop and count >= 1")
-        if n > 10_000:
-            raise ValueError(f"{where}: at most 10000 periods, got count = {n}")
-        if spacing == "log":
-            return list(np.geomspace(a, b, n))
-        if spacing == "linear":
-            return list(np.linspace(a, b, n))
-        raise ValueError(f"{where}: spacing must be 'log' or 'linear', got {spacing!r}")
-    if isinstance(v, (int, float)):
-        return [float(v)]
-    return [float(x) for x in v]
+    """A list of periods, or ``{start, stop, count, spacing}`` (:func:`read_periods` on a value;
+    errors are ``ValueError`` worded ``[where] problem``)."""
+    return read_periods(TableReader({where: v}, "", lambda key, problem: ValueError(f"[{key}] {problem}")),
+                        where, [])
 
 
-def parse_loop(plant, controller: Mapping[str, Any], loop: Mapping[str, Any] | None, where: str = "[study]"):
-    """A :class:`sdpkit.loops.ClosedLoop` from the ``controller`` and ``loop`` tables."""
+def parse_loop(plant, controller: TableReader, loop: TableReader | None):
+    """A :class:`sdpkit.loops.ClosedLoop` from the ``[study.controller]`` and ``[study.loop]`` tables."""
     from .loops import ClosedLoop, Controller
     from .project import system_from_table
 
-    c = dict(controller)
-    discrete = c.pop("discrete", None)
-    Tc = c.pop("T", None)
-    opts = c.pop("options", {})
-    if Tc is not None:
-        if set(c) - {"num", "den"} or "num" not in c or "den" not in c:
-            raise ValueError(f"{where} controller: a discrete controller at T takes num and den (descending powers of z)")
-        ctrl = Controller((c["num"], c["den"]), T=float(Tc))
+    Tc = controller.number("T", positive=True, default=None)
+    if Tc is not None:  # a digital controller valid at Tc
+        controller.only({"T", "num", "den"})
+        num = controller.numbers("num", required="the numerator in descending powers of z", what="coefficients")
+        den = controller.numbers("den", required="the denominator in descending powers of z", what="coefficients")
+        try:
+            ctrl = Controller((num, den), T=Tc)
+        except ValueError as exc:
+            raise controller.fail("", str(exc)) from None
     else:
-        ctrl = Controller(system_from_table(c, where=f"{where} controller"), discrete=None if discrete is None else str(discrete),
-                          options=opts)
-    lp = dict(loop or {})
-    fb = str(lp.pop("feedback", "unity")).lower()
-    if fb != "unity":
-        raise ValueError(f"{where} loop: feedback must be 'unity', got {fb!r}")
-    inputs = lp.pop("inputs", ["reference"])
-    if lp:
-        raise ValueError(f"{where} loop: unknown keys {sorted(lp)}; valid keys: ['feedback', 'inputs']")
-    return ClosedLoop(plant, ctrl, tuple([inputs] if isinstance(inputs, str) else inputs))
+        discrete = controller.string("discrete", default=None, what="a method name")
+        opts = controller.value("options", lambda v: dict(TableReader(v, "", controller.error).table), default={})
+        c = {k: v for k, v in controller.table.items() if k not in ("discrete", "options")}
+        try:
+            ctrl = Controller(system_from_table(c, error=controller.error, name=controller.name),
+                              discrete=discrete, options=opts)
+        except ConfigError:
+            raise
+        except ValueError as exc:
+            raise controller.fail("", str(exc)) from None
+    inputs: list[str] = ["reference"]
+    if loop is not None:
+        loop.only({"feedback", "inputs"})
+        loop.choice("feedback", ["unity"], default="unity")
+        inputs = loop.strings("inputs", default=inputs, single=True, most=10, what="loop inputs")
+    try:
+        return ClosedLoop(plant, ctrl, tuple(inputs))
+    except ValueError as exc:
+        raise (loop or controller).fail("inputs" if loop is not None else "", str(exc)) from None
+
+
+def study_settings(table: Mapping[str, Any], ctx) -> dict[str, Any]:
+    """The checked ``[study]`` table (every key of the module docstring; one error format)."""
+    from .budget import parse_budget
+    from .scoring import canonical_index
+
+    r = TableReader(table, "study", ctx.error)
+    r.only(_KEYS)
+    specs = r.value("methods", lambda v: method_specs(as_list(v, "methods")), default=None)
+    specs = method_specs(["zoh", "tustin", "matched"]) if specs is None else specs
+    periods = read_periods(r, "periods", [0.1])
+    r.value("methods", lambda _: check_method_options(specs, periods), default=None)
+    inputs = r.value("inputs", lambda v: [signal_from_spec(x, ctx.base_dir) for x in as_list(v, "inputs")],
+                     default=[step()])
+    indices = r.strings("indices", default=["mse"], what="error index names")
+    r.value("indices", lambda v: [canonical_index(i) for i in v], default=None)
+    w0 = r.number("frequency", positive=True, default=None)
+    if w0 is None:
+        w0 = next((x.frequency for x in inputs if isinstance(x, Sine)), 1.0)
+    if "loop" in r and "controller" not in r:
+        raise r.fail("loop", "needs a [study.controller] (the loop is closed around [system] through it)")
+    return {"specs": specs, "periods": periods, "inputs": inputs, "indices": indices,
+            "t_final": r.number("t_final", positive=True, default=10.0),
+            "reference": r.choice("reference", ["exact", "rk4"], default="exact"),
+            "frequency": w0, "budget": r.value("budget", parse_budget, default=None),
+            "response_period": r.number("response_period", positive=True, default=None),
+            "listing_period": r.number("listing_period", positive=True, default=None),
+            "frame_delay": r.integer("frame_delay", lo=0, hi=1_000_000, default=0),
+            "controller": r.sub("controller"), "loop": r.sub("loop")}
 
 
 def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
-    t = dict(table)
-    unknown = set(t) - _KEYS
-    if unknown:
-        raise ctx.error("study", f"unknown keys {sorted(unknown)}; valid keys: {sorted(_KEYS)}")
     caught: list[str] = []
+    st = study_settings(table, ctx)
     try:
         with warnings.catch_warnings(record=True) as rec:
             warnings.simplefilter("always", SdpkitWarning)
             sys = ctx.system()
-            obj = sys
-            if "controller" in t:
-                obj = parse_loop(sys, t["controller"], t.get("loop"))
-            elif "loop" in t:
-                raise ValueError("a loop table needs a controller")
-            specs = method_specs(as_list(t.get("methods", ["zoh", "tustin", "matched"]), "methods"))
-            periods = parse_periods(t.get("periods", [0.1]), "periods")
-            check_method_options(specs, periods)
-            inputs = [signal_from_spec(s, ctx.base_dir) for s in as_list(t.get("inputs", [{"kind": "step"}]), "inputs")]
-            indices = list(as_list(t.get("indices", ["mse"]), "indices"))
-            t_final = float(t.get("t_final", 10.0))
-            ref_method = str(t.get("reference", "exact"))
-            w0 = t.get("frequency")
-            w0 = float(w0) if w0 is not None else next((s.frequency for s in inputs if isinstance(s, Sine)), 1.0)
-            if not (math.isfinite(w0) and w0 > 0):
-                raise ValueError(f"frequency must be > 0 rad/s, got {w0}")
-            res = sweep(obj, specs, periods, inputs, indices=indices, t_final=t_final,
-                        reference_method=ref_method, progress=ctx.progress,
-                        frame_delay=t.get("frame_delay", 0), phase_at=w0, executor=ctx.executor,
+            obj = sys if st["controller"] is None else parse_loop(sys, st["controller"], st["loop"])
+            res = sweep(obj, st["specs"], st["periods"], st["inputs"], indices=st["indices"], t_final=st["t_final"],
+                        reference_method=st["reference"], progress=ctx.progress,
+                        frame_delay=st["frame_delay"], phase_at=st["frequency"], executor=ctx.executor,
                         journal=ctx.journal, stage="study.sweep")
-            budget = t.get("budget")
-            recm = res.recommend(budget) if budget is not None else None
-            T_resp = float(t.get("response_period", max(res.periods)))
-            T_list = float(t.get("listing_period", T_resp))
-            secs = workbench_sections(res, T_resp, T_list, ref_method, recommendation=recm, frequency=w0)
+            recm = res.recommend(st["budget"]) if st["budget"] is not None else None
+            T_resp = st["response_period"] or max(res.periods)
+            T_list = st["listing_period"] or T_resp
+            secs = workbench_sections(res, T_resp, T_list, st["reference"], recommendation=recm,
+                                      frequency=st["frequency"])
         for w in rec:
             if issubclass(w.category, SdpkitWarning):
                 caught.append(str(w.message))

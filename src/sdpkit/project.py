@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from ._progress import with_progress
-from ._validate import as_bool
+from ._schema import did_you_mean
 from .errors import ConfigError
 from .report import Section, write_report
 
@@ -87,59 +87,94 @@ class ProjectContext:
         if self._system is None:
             if "system" not in self.project:
                 raise self.error("system", "this study needs a [system] table (num/den, zeros/poles/gain or A/B/C/D)")
-            self._system = system_from_table(self.project["system"], where=f"{self.path}: [system]")
+            self._system = system_from_table(self.project["system"], error=self.error)
         return self._system
 
 
-def system_from_table(table: Mapping[str, Any], where: str = "[system]"):
-    """Build an LTI system from a TOML table.
+#: the keys of a system table, by form (one form per table), and those every form takes
+SYSTEM_FORMS = {"num/den": ("num", "den", "ascending"), "zeros/poles/gain": ("zeros", "poles", "gain"),
+                "A/B/C/D": ("A", "B", "C", "D")}
+_SYSTEM_COMMON = ("name", "delay", "output_delay")
+#: the most coefficients, poles or states a system table may give (checked before anything is built)
+MAX_SYSTEM_ORDER = 1000
+
+
+def system_from_table(table: Mapping[str, Any], where: str = "[system]", *, error: Any = None,
+                      name: str = "system"):
+    """Build an LTI system from a TOML table (one schema reader, errors ``FILE: [system.KEY] problem``).
 
     Accepted forms: ``num``/``den`` (descending powers of s, or ascending with
     ``ascending = true``); ``zeros``/``poles``/``gain`` (complex numbers as
     ``[re, im]`` pairs or strings like ``"-1+2j"``); ``A``/``B``/``C``/``D``.
     ``name`` is optional; ``delay`` (s, input transport delay) and ``output_delay`` (s)
-    are optional (:mod:`sdpkit.delays`).
+    are optional (:mod:`sdpkit.delays`). ``error``: the error factory of the file
+    (``ProjectContext.error``); without it the errors are :class:`ProjectError` worded
+    ``[name.KEY] problem`` after ``where``'s file part.
     """
+    from ._schema import TableReader
     from .systems import ss, tf, zpk
 
-    t = dict(table)
-    name = t.pop("name", None)
+    if error is None:
+        prefix = where.rsplit("[", 1)[0]
+        error = lambda key, problem: ProjectError(f"{prefix}[{key}] {problem}")  # noqa: E731
+    r = TableReader(table, name, error)
+    r.only({k for keys in SYSTEM_FORMS.values() for k in keys} | set(_SYSTEM_COMMON))
+    forms = [f for f, keys in SYSTEM_FORMS.items() if any(k in r for k in keys if k not in ("ascending", "gain", "D"))]
+    if len(forms) != 1:
+        got = "several: " + ", ".join(forms) if forms else "none"
+        raise r.fail("", f"give exactly one form of the system: num/den, zeros/poles/gain or A/B/C/D (got {got})")
+    form = forms[0]
+    stray = [k for f, keys in SYSTEM_FORMS.items() if f != form for k in keys if k in r]
+    if stray:
+        raise r.fail(stray[0], f"belongs to another form than {form}; give one form")
+    label = r.string("name", default=None)
+    n = MAX_SYSTEM_ORDER + 1
     try:
-        if "num" in t or "den" in t:
-            if "num" not in t or "den" not in t:
-                raise ValueError("a transfer function needs both 'num' and 'den'")
-            asc = as_bool(t.pop("ascending", False), "ascending")
-            num, den = t.pop("num"), t.pop("den")
-            sys = tf(num, den, ascending=asc, name=name)
-        elif "poles" in t:
-            z = [_complex(v) for v in t.pop("zeros", [])]
-            p = [_complex(v) for v in t.pop("poles")]
-            k = float(t.pop("gain", 1.0))
-            sys = zpk(z, p, k, name=name)
-        elif "A" in t:
-            missing = [k for k in ("B", "C") if k not in t]
-            if missing:
-                raise ValueError(f"a state space needs A, B and C (D optional); missing {missing}")
-            A = t.pop("A")
-            B = t.pop("B")
-            C = t.pop("C")
-            D = t.pop("D", None)
-            sys = ss(A, B, C, D, name=name)
+        if form == "num/den":
+            num = r.numbers("num", required="the numerator coefficients", most=n, what="coefficients")
+            den = r.numbers("den", required="the denominator coefficients", most=n, what="coefficients")
+            sys = tf(num, den, ascending=r.boolean("ascending", default=False), name=label)
+        elif form == "zeros/poles/gain":
+            roots = lambda v: [_complex(x) for x in _as_list(v, n)]  # noqa: E731
+            z = r.value("zeros", roots, default=[])
+            p = r.value("poles", roots, required="the poles (complex numbers)")
+            sys = zpk(z, p, r.number("gain", default=1.0), name=label)
         else:
-            raise ValueError("give num/den, zeros/poles/gain, or A/B/C/D")
+            A, B, C = (r.value(k, _matrix, required=f"{k} (a matrix: a list of rows)") for k in ("A", "B", "C"))
+            sys = ss(A, B, C, r.value("D", _matrix, default=None), name=label)
+    except ConfigError:
+        raise
     except (ValueError, TypeError) as exc:
-        raise ProjectError(f"{where}: {exc}") from None
-    delay, out_delay = t.pop("delay", None), t.pop("output_delay", None)
-    if t:
-        raise ProjectError(f"{where}: unknown keys {sorted(t)}")
+        raise r.fail("", str(exc)) from None
+    delay = r.value("delay", _delays, default=None)
+    out_delay = r.value("output_delay", _delays, default=None)
     if delay is not None or out_delay is not None:
         from .delays import with_delay
 
         try:
             sys = with_delay(sys, delay, out_delay)
         except ValueError as exc:
-            raise ProjectError(f"{where}: {exc}") from None
+            raise r.fail("delay" if delay is not None else "output_delay", str(exc)) from None
     return sys
+
+
+def _as_list(v: Any, most: int) -> list:
+    if not isinstance(v, list):
+        raise ValueError(f"must be a list, got {v!r}")
+    if len(v) > most:
+        raise ValueError(f"has {len(v)} entries; at most {most - 1} are supported")
+    return v
+
+
+def _matrix(v: Any) -> list:
+    """A matrix as a list of rows of numbers (a list of numbers is one row)."""
+    rows = _as_list(v, MAX_SYSTEM_ORDER + 1)
+    rows = [rows] if rows and not isinstance(rows[0], list) else rows
+    for row in rows:
+        for x in _as_list(row, MAX_SYSTEM_ORDER + 1):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise ValueError(f"must be a matrix of numbers (a list of rows), got {v!r}")
+    return rows
 
 
 def _complex(v: Any) -> complex:
@@ -148,8 +183,21 @@ def _complex(v: Any) -> complex:
             raise ValueError(f"a complex number as a list must be [re, im], got {v!r}")
         return complex(float(v[0]), float(v[1]))
     if isinstance(v, str):
-        return complex(v.replace(" ", "").replace("i", "j"))
-    return complex(v)
+        try:
+            return complex(v.replace(" ", "").replace("i", "j"))
+        except ValueError:
+            pass
+    elif not isinstance(v, bool) and isinstance(v, (int, float, complex)):
+        return complex(v)
+    raise ValueError(f"a complex number is a number, [re, im] or a string such as \"-1+2j\", got {v!r}")
+
+
+def _delays(v: Any) -> Any:
+    """A delay in seconds, or one per channel (checked by :func:`sdpkit.delays.with_delay`)."""
+    for x in (v if isinstance(v, list) else [v]):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise ValueError(f"must be a number of seconds or a list of them, got {v!r}")
+    return v
 
 
 def load_project(path: str | Path) -> dict[str, Any]:
@@ -168,10 +216,14 @@ def load_project(path: str | Path) -> dict[str, Any]:
         raise ProjectError(f"{path}: arrays or tables nested too deeply to be read") from None
     except OSError as exc:
         raise ProjectError(f"{path}: cannot be read: {exc.strerror}") from None
-    unknown = set(doc) - set(SECTION_HANDLERS) - _OTHER_KEYS
+    unknown = sorted(set(doc) - set(SECTION_HANDLERS) - _OTHER_KEYS)
     if unknown:
         valid = sorted(set(SECTION_HANDLERS) | _OTHER_KEYS)
-        raise ProjectError(f"{path}: unknown top-level keys {sorted(unknown)}; valid keys: {valid}")
+        hints = "".join(did_you_mean(k, valid, k if len(unknown) > 1 else "") for k in unknown)
+        raise ProjectError(f"{path}: unknown top-level keys {unknown}{hints}; valid keys: {valid}")
+    for key in ("title", "description"):
+        if key in doc and not isinstance(doc[key], str):
+            raise ProjectError(f"{path}: [{key}] must be a string, got {doc[key]!r}")
     if not any(k in doc for k in SECTION_HANDLERS):
         raise ProjectError(f"{path}: nothing to run; add one of {sorted(SECTION_HANDLERS)}")
     return doc

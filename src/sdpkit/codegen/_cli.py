@@ -52,9 +52,10 @@ def model_from_cli(file: Path | None, num: str | None, den: str | None, ascendin
 
         system = system_from_table(doc["system"], where=f"{file}: [system]")
         if "export" in doc:  # the project's chosen method and frame time, unless given here
+            from .._schema import file_error
             from ._project import export_settings
 
-            es = export_settings(doc["export"], where=f"{file}: [export]")
+            es = export_settings(doc["export"], file_error(file))
             T = es["T"] if T is None else T
             method = es["method"] if method is None else method
             if prewarp is None and coefficients is None and method == es["method"]:

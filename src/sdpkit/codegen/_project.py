@@ -32,33 +32,42 @@ from typing import Any
 
 import numpy as np
 
+from .._schema import MISSING
+
 __all__ = ["export_settings", "project_section"]
 
 _KEYS = {"method", "T", "options", "arith", "form", "name", "verify_steps", "fmu", "realtime"}
 _RT_KEYS = {"duration", "input", "calibrate", "margin", "rt", "frame"}
 
 
-def export_settings(table: Mapping[str, Any], where: str = "[export]") -> dict[str, Any]:
-    """Checked settings of an [export] table."""
-    t = dict(table)
-    unknown = set(t) - _KEYS
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; valid keys: {sorted(_KEYS)}")
-    if "T" not in t:
-        raise ValueError(f"{where}: needs T (the frame time, s)")
-    arith = t.get("arith", ["double", "float"])
-    if isinstance(arith, str):
-        arith = [arith]
-    steps = t.get("verify_steps", 100_000)
-    if isinstance(steps, bool) or not isinstance(steps, int) or not 100 <= steps <= 10_000_000:
-        raise ValueError(f"{where}: verify_steps must be an integer in [100, 1e7], got {steps!r}")
-    rt = dict(t.get("realtime", {}) or {})
-    bad = set(rt) - _RT_KEYS
-    if bad:
-        raise ValueError(f"{where}.realtime: unknown keys {sorted(bad)}; valid keys: {sorted(_RT_KEYS)}")
-    return {"method": str(t.get("method", "tustin")), "T": float(t["T"]), "options": dict(t.get("options", {})),
-            "arith": list(arith), "form": str(t.get("form", "auto")), "name": str(t.get("name", "model")),
-            "verify_steps": steps, "fmu": bool(t.get("fmu", True)), "realtime": rt}
+def export_settings(table: Mapping[str, Any], error: Any = None, name: str = "export") -> dict[str, Any]:
+    """Checked settings of an [export] table (one schema reader; ``error`` is the file's
+    error factory, ``ProjectContext.error`` or :func:`sdpkit._schema.file_error`)."""
+    from .._schema import TableReader, file_error
+    from ..signals import signal_from_spec
+    from ._ccode import arith_spec, check_name
+
+    r = TableReader(table, name, error or file_error("project"))
+    r.only(_KEYS)
+    arith = r.strings("arith", default=["double", "float"], single=True, most=16, what="arithmetics")
+    r.value("arith", lambda _: [arith_spec(a) for a in arith], default=None)
+    opts = r.sub("options")
+    rt = r.sub("realtime")
+    realtime: dict[str, Any] = {}
+    if rt is not None:
+        rt.only(_RT_KEYS)
+        realtime = {k: v for k, v in {
+            "duration": rt.number("duration", positive=True, hi=3600.0), "frame": rt.number("frame", positive=True),
+            "input": rt.value("input", lambda v: (signal_from_spec(v), v)[1]),
+            "calibrate": rt.boolean("calibrate"), "margin": rt.number("margin", lo=0.0, hi=100.0),
+            "rt": rt.boolean("rt")}.items() if v is not MISSING}
+    return {"method": r.string("method", default="tustin", what="a method name"),
+            "T": r.number("T", positive=True, required="the frame time T (s)"),
+            "options": {} if opts is None else dict(opts.table),
+            "arith": arith, "form": r.choice("form", ["auto", "sos", "ss"], default="auto"),
+            "name": r.value("name", check_name, default="model"),
+            "verify_steps": r.integer("verify_steps", lo=100, hi=10_000_000, default=100_000),
+            "fmu": r.boolean("fmu", default=True), "realtime": realtime}
 
 
 def _verify(m, code, u):
@@ -93,8 +102,8 @@ def project_section(table: Mapping[str, Any], ctx: Any):
     from . import export_c
 
     where = f"{ctx.path}: [export]"
+    s = export_settings(table, ctx.error)
     try:
-        s = export_settings(table, where)
         m = discretize(ctx.system(), s["T"], s["method"], **s["options"])
         codes = [export_c(m, a, name=f"{s['name']}_{i}" if i else s["name"], form=s["form"])
                  for i, a in enumerate(s["arith"])]

@@ -37,10 +37,11 @@ import math
 import warnings
 from typing import Any, Mapping, Sequence
 
-import numpy as np
-
+from .._schema import MISSING, TableReader
+from .._validate import as_list
 from ..methods import discretize
 from ..report import Answer, FigureItem, Section, Table
+from ..scoring import canonical_index
 from ..signals import signal_from_spec
 from ..study import method_specs
 from . import _plots_fo as plots
@@ -74,44 +75,85 @@ def _design(sys, T: float, spec: Mapping[str, Any], progress_key: str):
     return fo(sys, T, spec.get("zeros"), spec.get("poles"), spec.get("complex_poles"), **kw)
 
 
+def _design_keys(r: TableReader, T: float) -> dict[str, Any]:
+    """The design keys present in ``r`` (``[design.fo]`` or one of its cases), checked."""
+    from .optimizers import OPTIMIZERS
+
+    got = {
+        "zeros": r.integer("zeros", lo=0, hi=MAX_FACTORS), "poles": r.integer("poles", lo=0, hi=MAX_FACTORS),
+        "complex_poles": r.integer("complex_poles", lo=0, hi=MAX_FACTORS),
+        "pole_radius": r.number("pole_radius", positive=True, hi=1),
+        "exact_poles": r.boolean("exact_poles"), "min_phase": r.boolean("min_phase"),
+        "optimizer": r.choice("optimizer", OPTIMIZERS), "starts": r.integer("starts", lo=1, hi=MAX_STARTS),
+        "hops": r.integer("hops", lo=0, hi=MAX_STARTS), "seed": r.integer("seed", lo=0),
+        "grid": r.value("grid", lambda v: (frequency_grid(v, T), v)[1]),
+        "weights": r.value("weights", _weights_value),
+    }
+    return {k: v for k, v in got.items() if v is not MISSING}
+
+
+def _weights_value(v: Any) -> Any:
+    if v == "relative" or (isinstance(v, list) and v and all(_real(x) for x in v)):
+        return v
+    raise ValueError(f"must be \"relative\" or a list of numbers (one per frequency), got {v!r}")
+
+
+def _index_names(v: Any) -> list[str]:
+    names = [str(x) for x in as_list(v, "indices")]
+    for x in names:
+        canonical_index(x)  # an unknown name is refused here, naming the valid ones
+    return names
+
+
+def _real(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+#: the most z^-1 factors of a design, the most starts (or hops) of its search
+MAX_FACTORS, MAX_STARTS = 60, 10_000
+
+
+def fo_settings(table: Mapping[str, Any], ctx) -> dict[str, Any]:
+    """The checked ``[design.fo]`` table: ``T``, the cases ``[(label, spec)]`` and the
+    comparison settings (one schema reader: errors ``FILE: [design.fo.KEY] problem``)."""
+    r = TableReader(table, "design.fo", ctx.error)
+    r.only(_TOP_KEYS)
+    T = r.number("T", positive=True, required="the design period T (seconds)")
+    base = _design_keys(r, T)
+    cases = []
+    readers = r.subs("cases", most=100) or [None]
+    for i, c in enumerate(readers):
+        spec = dict(base)
+        label = "fo" if len(readers) == 1 else f"fo-{i + 1}"
+        if c is not None:
+            c.only(_CASE_KEYS)
+            spec.update(_design_keys(c, T))
+            label = c.string("label", default=label, what="a case label")
+        cases.append((label, spec))
+    labels = [c[0] for c in cases]
+    if len(set(labels)) != len(labels):
+        raise r.fail("cases", f"case labels must be unique, got {labels}")
+    compare = r.value("compare", lambda v: method_specs(as_list(v, "compare")) if v else [], default=None)
+    return {
+        "T": T, "cases": cases,
+        "compare": method_specs(["tustin", "zoh", "matched"]) if compare is None else compare,
+        "inputs": r.value("inputs", lambda v: [signal_from_spec(x, ctx.base_dir) for x in as_list(v, "inputs")],
+                          default=[signal_from_spec(x) for x in _DEFAULT_INPUTS]),
+        "indices": r.value("indices", _index_names, default=["mse", "max"]),
+        "t_final": r.number("t_final", positive=True, default=10.0),
+        "run_at": ([r.number("run_at", positive=True)] if _real(table.get("run_at")) else
+                   r.numbers("run_at", positive=True, most=100, default=[], what="frame times in seconds")),
+        "grid": frequency_grid(table.get("grid"), T),
+    }
+
+
 def fo_sections(table: Mapping[str, Any], ctx) -> list[Section]:
     """Run the ``[design.fo]`` table of a project; returns its report sections."""
     where = "design.fo"
-    t = dict(table)
-    unknown = set(t) - _TOP_KEYS
-    if unknown:
-        raise ctx.error(where, f"unknown keys {sorted(unknown)}; valid keys: {sorted(_TOP_KEYS)}")
-    if "T" not in t:
-        raise ctx.error(where, "needs the design period T (seconds)")
+    st = fo_settings(table, ctx)
     sys = ctx.system()
-    try:
-        T = float(t["T"])
-        if not (math.isfinite(T) and T > 0):
-            raise ValueError(f"T must be a number of seconds > 0, got {t['T']!r}")
-        base = {k: t[k] for k in _DESIGN_KEYS if k in t}
-        raw_cases = t.get("cases", [{}])
-        if not isinstance(raw_cases, list) or not raw_cases:
-            raise ValueError("cases must be a non-empty array of tables ([[design.fo.cases]])")
-        cases = []
-        for i, c in enumerate(raw_cases):
-            if not isinstance(c, Mapping):
-                raise ValueError(f"cases[{i}] must be a table")
-            bad = set(c) - _CASE_KEYS
-            if bad:
-                raise ValueError(f"cases[{i}]: unknown keys {sorted(bad)}; valid keys: {sorted(_CASE_KEYS)}")
-            spec = {**base, **{k: v for k, v in c.items() if k != "label"}}
-            cases.append((str(c.get("label", f"fo-{i + 1}" if len(raw_cases) > 1 else "fo")), spec))
-        labels = [c[0] for c in cases]
-        if len(set(labels)) != len(labels):
-            raise ValueError(f"case labels must be unique, got {labels}")
-        compare = method_specs(t.get("compare", ["tustin", "zoh", "matched"])) if t.get("compare", True) else []
-        inputs = [signal_from_spec(s, ctx.base_dir) for s in t.get("inputs", list(_DEFAULT_INPUTS))]
-        indices = [str(i) for i in t.get("indices", ["mse", "max"])]
-        t_final = float(t.get("t_final", 10.0))
-        run_at = [float(x) for x in np.atleast_1d(t.get("run_at", []))]
-        grid = frequency_grid(t.get("grid"), T)
-    except (ValueError, TypeError) as exc:
-        raise ctx.error(where, str(exc)) from None
+    T, cases, compare, inputs = st["T"], st["cases"], st["compare"], st["inputs"]
+    indices, t_final, run_at, grid = st["indices"], st["t_final"], st["run_at"], st["grid"]
 
     advance = ctx.progress("FO designs", len(cases) * (1 + len(run_at)))
     results = []

@@ -11,6 +11,8 @@ from __future__ import annotations
 import importlib
 from typing import Any, Mapping
 
+from .._schema import did_you_mean
+
 __all__ = ["project_section", "DESIGN_HANDLERS"]
 
 #: sub-table -> "module:function" of its handler
@@ -24,9 +26,10 @@ def project_section(table: Mapping[str, Any], ctx) -> list:
     """Run every ``[design.<kind>]`` sub-table; returns their report sections."""
     if not isinstance(table, Mapping):
         raise ctx.error("design", "must be a table with sub-tables such as [design.fo]")
-    unknown = set(table) - set(DESIGN_HANDLERS)
+    unknown = sorted(set(table) - set(DESIGN_HANDLERS))
     if unknown:
-        raise ctx.error("design", f"unknown designs {sorted(unknown)}; valid: {sorted(DESIGN_HANDLERS)}")
+        hints = "".join(did_you_mean(k, DESIGN_HANDLERS, k if len(unknown) > 1 else "") for k in unknown)
+        raise ctx.error("design", f"unknown designs {unknown}{hints}; valid: {sorted(DESIGN_HANDLERS)}")
     if not table:
         raise ctx.error("design", f"nothing to design; add one of {sorted(f'[design.{k}]' for k in DESIGN_HANDLERS)}")
     sections = []

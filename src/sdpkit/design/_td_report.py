@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from ..report import Answer, FigureItem, Section, Table
 from ._plots_td import degenerate_zone, plot_zone
-from .td import CRITERIA, Ranking, TDResult, ranking, td, zone
+from .td import Ranking, TDResult, ranking, td, zone
 
 __all__ = ["plot_zone", "td_section", "ranking_section", "project_section", "TD_KEYS"]
 
@@ -109,22 +109,45 @@ def ranking_section(rank: Ranking, title: str = "Methods ranked (MSE, MAE, max)"
 
 
 # ---- project files ----------------------------------------------------------------------------
-def _get(table: Mapping[str, Any], key: str, kind, ctx, where: str, default=None):
-    if key not in table:
-        return default
-    v = table[key]
-    if kind is bool:
-        if not isinstance(v, bool):
-            raise ctx.error(where, f"{key} must be true or false, got {v!r}")
-        return v
-    if kind is float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ctx.error(where, f"{key} must be a number, got {v!r}")
-        return float(v)
-    if kind is int:
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ctx.error(where, f"{key} must be a whole number, got {v!r}")
-        return v
+#: the most z^-1 factors (zeros or poles) and solver iterations a [design.td] table may ask for
+MAX_FACTORS, MAX_TD_ITER = 60, 100_000
+
+
+def td_settings(table: Mapping[str, Any], ctx, where: str = "design.td") -> dict[str, Any]:
+    """The checked ``[design.td]`` table (one schema reader: ``FILE: [design.td.KEY] problem``)."""
+    from .._schema import TableReader
+    from ._td_inputs import _criterion
+    from .td import input_class
+
+    r = TableReader(table, where, ctx.error)
+    r.only(TD_KEYS)
+    crits = r.strings("criterion", default=["minmax"], single=True, most=10, what="criteria")
+    r.value("criterion", lambda _: [_criterion(c) for c in crits], default=None)
+    return {
+        "T": r.number("T", positive=True, required="the sampling period T (seconds)"),
+        "criteria": crits,
+        "inputs": r.value("inputs", lambda v: [input_class(x, ctx.base_dir) for x in
+                                               ([v] if isinstance(v, (str, Mapping)) else _nonempty(v))],
+                          default=[input_class("step")]),
+        "t_final": r.number("t_final", positive=True, default=10.0),
+        "kw": dict(zeros=r.integer("zeros", lo=0, hi=MAX_FACTORS, default=None),
+                   poles=r.integer("poles", lo=0, hi=MAX_FACTORS, default=None),
+                   complex_poles=r.integer("complex_poles", lo=0, hi=MAX_FACTORS, default=None),
+                   exact_poles=r.boolean("exact_poles", default=False),
+                   pole_radius=r.number("pole_radius", positive=True, hi=1, default=None),
+                   gain_rule=r.boolean("gain_rule", default=True),
+                   max_iter=r.integer("max_iter", lo=1, hi=MAX_TD_ITER, default=200)),
+        "weights": r.numbers("weights", lo=0, most=100, default=None, what="weights (one per input class)"),
+        "combined": r.boolean("combined", default=None), "normalize": r.boolean("normalize", default=True),
+        "rank": r.boolean("rank", default=True), "fo": r.boolean("fo", default=True),
+        "compare": r.strings("compare", default=["tustin", "sage"], single=True, what="method names"),
+        "title": r.string("title", default=None, what="a title"),
+    }
+
+
+def _nonempty(v: Any) -> list:
+    if not isinstance(v, list) or not v:
+        raise ValueError(f"must be a name (step, ramp, sine), an input table or a non-empty list of them, got {v!r}")
     return v
 
 
@@ -140,57 +163,22 @@ def project_section(table: Mapping[str, Any], ctx, where: str = "design.td") -> 
     methods of the ranking; default ``["tustin", "sage"]``), ``fo`` (include the FO design
     in the ranking; default true), ``title``.
     """
-    if not isinstance(table, Mapping):
-        raise ctx.error(where, "must be a table")
-    unknown = sorted(set(table) - set(TD_KEYS))
-    if unknown:
-        raise ctx.error(where, f"unknown keys {unknown}; valid keys: {list(TD_KEYS)}")
-    if "T" not in table:
-        raise ctx.error(where, "needs the sampling period T (seconds)")
+    st = td_settings(table, ctx, where)
     sys = ctx.system()
-    T = _get(table, "T", float, ctx, where)
-    crit = table.get("criterion", "minmax")
-    crits = [crit] if isinstance(crit, str) else list(crit) if isinstance(crit, (list, tuple)) else None
-    if not crits or not all(isinstance(c, str) for c in crits):
-        raise ctx.error(where, f"criterion must be one of {list(CRITERIA)} or a list of them, got {crit!r}")
-    raw_inputs = table.get("inputs", ["step"])
-    if isinstance(raw_inputs, (str, Mapping)):
-        raw_inputs = [raw_inputs]
-    if not isinstance(raw_inputs, (list, tuple)) or not raw_inputs:
-        raise ctx.error(where, "inputs must be a list of step, ramp, sine or input tables")
-    try:
-        from .td import input_class
-
-        inputs = [input_class(v, ctx.base_dir) for v in raw_inputs]
-    except (ValueError, TypeError) as exc:
-        raise ctx.error(where, f"inputs: {exc}") from None
-    t_final = _get(table, "t_final", float, ctx, where, 10.0)
-    kw = dict(zeros=_get(table, "zeros", int, ctx, where), poles=_get(table, "poles", int, ctx, where),
-              complex_poles=_get(table, "complex_poles", int, ctx, where),
-              exact_poles=_get(table, "exact_poles", bool, ctx, where, False),
-              pole_radius=_get(table, "pole_radius", float, ctx, where),
-              gain_rule=_get(table, "gain_rule", bool, ctx, where, True),
-              max_iter=_get(table, "max_iter", int, ctx, where, 200))
-    weights = table.get("weights")
-    combined = _get(table, "combined", bool, ctx, where)
-    normalize = _get(table, "normalize", bool, ctx, where, True)
-    title = table.get("title")
+    T, crits, inputs, t_final, kw = st["T"], st["criteria"], st["inputs"], st["t_final"], st["kw"]
+    weights, combined, title = st["weights"], st["combined"], st["title"]
     sections = []
-    advance = ctx.progress("time-domain design", len(crits) + (1 if table.get("rank", True) else 0))
+    advance = ctx.progress("time-domain design", len(crits) + (1 if st["rank"] else 0))
     try:
         done = {}
         for c in crits:
             res = td(sys, T, inputs=inputs, criterion=c, t_final=t_final, weights=weights, combined=combined,
-                     normalize=normalize, **kw)
+                     normalize=st["normalize"], **kw)
             done[res.criterion] = res
             sections.append(td_section(res, title=(f"{title} ({res.criterion})" if title else None)))
             advance()
-        if _get(table, "rank", bool, ctx, where, True):
-            compare = table.get("compare", ["tustin", "sage"])
-            if isinstance(compare, str):
-                compare = [compare]
-            rk = ranking(sys, T, t_final, inputs=inputs, methods=list(compare),
-                         include_fo=_get(table, "fo", bool, ctx, where, True),
+        if st["rank"]:
+            rk = ranking(sys, T, t_final, inputs=inputs, methods=list(st["compare"]), include_fo=st["fo"],
                          criteria=[str(c) for c in crits], zeros=kw["zeros"], poles=kw["poles"],
                          exact_poles=kw["exact_poles"], pole_radius=kw["pole_radius"], max_iter=kw["max_iter"],
                          combined=bool(combined if combined is not None else weights is not None), results=done)
