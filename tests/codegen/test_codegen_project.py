@@ -46,7 +46,7 @@ def test_export_table_verifies_every_arithmetic(tmp_path):
 def test_export_table_errors(tmp_path):
     p = tmp_path / "p.toml"
     p.write_text(PROJECT.replace("T = 0.002\n", ""))
-    with pytest.raises(ProjectError, match="needs T"):
+    with pytest.raises(ProjectError, match=r"\[export.T\] missing: the frame time T"):
         project_sections(p)
     p.write_text(PROJECT.replace("fmu = true", "fmu = true\ncolour = 1"))
     with pytest.raises(ProjectError, match="unknown keys"):

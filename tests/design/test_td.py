@@ -330,7 +330,7 @@ def test_project_section_and_report(tmp_path):
     assert "td-minmax" in data["sections"] and "td-ranking" in data["sections"]
     with pytest.raises(ProjectError, match="unknown keys"):
         project_section({"T": 0.05, "critrion": "l1"}, ctx)
-    with pytest.raises(ProjectError, match="needs the sampling period"):
+    with pytest.raises(ProjectError, match=r"\[design.td.T\] missing: the sampling period"):
         project_section({}, ctx)
 
 

@@ -19,7 +19,7 @@ BASE = ('[system]\nnum=[1.0]\nden=[1.0,1.0]\n[study]\nmethods=["tustin"]\nperiod
         'inputs=[{kind="step"}]\nt_final=1.0\n')
 
 CASES = {
-    "ascending string": (BASE.replace("num=[1.0]", 'num=[1.0]\nascending="no"'), "ascending must be true or false"),
+    "ascending string": (BASE.replace("num=[1.0]", 'num=[1.0]\nascending="no"'), r"\[system.ascending\] must be true or false"),
     "prewarp above nyquist": (BASE.replace('methods=["tustin"]', 'methods=[{method="tustin", prewarp=1e6}]'),
                               "prewarp.*Nyquist"),
     "operator without coefficients": (BASE.replace('methods=["tustin"]', 'methods=[{method="operator"}]'),
@@ -27,12 +27,12 @@ CASES = {
     "unknown option": (BASE.replace('methods=["tustin"]', 'methods=[{method="tustin", nosuchopt=1}]'),
                        r"unknown options \['nosuchopt'\]"),
     "methods as a string": (BASE.replace('methods=["tustin"]', 'methods="tustin"'), "must be a list.*string"),
-    "indices empty": (BASE + "indices=[]\n", "no error indices"),
+    "indices empty": (BASE + "indices=[]\n", r"\[study.indices\] must be a non-empty list"),
     "indices repeated": (BASE + 'indices=["mse","mse"]\n', "must not repeat"),
-    "state space without B": ('[system]\nA=[[-1.0]]\nC=[[1.0]]\n[study]\nmethods=["tustin"]\n', r"missing \['B'\]"),
+    "state space without B": ('[system]\nA=[[-1.0]]\nC=[[1.0]]\n[study]\nmethods=["tustin"]\n', r"\[system.B\] missing"),
     "nested arrays": (BASE.replace("periods=[0.1]", "periods=" + "[" * 3000 + "]" * 3000), "nested too deeply"),
     "period count": (BASE.replace("periods=[0.1]", "periods={start=0.01, stop=0.1, count=1000000000}"),
-                     "at most"),
+                     r"\[study.periods.count\] must be from 1 to 10000"),
     "t_final 1e308": (BASE.replace("t_final=1.0", "t_final=1e308"), "limit is 50,000,000"),
     "nan amplitude": (BASE.replace('inputs=[{kind="step"}]', 'inputs=[{kind="step", amplitude=nan}]'), "finite"),
 }
