@@ -47,12 +47,9 @@ CONSUMER_PACKAGES = ("codegen", "realtime", "parallel")
 #: inside design/nonlinear/precision, the modules that run project tables and build report
 #: sections belong to the consumer layer (figures are plain matplotlib: they stay)
 PRESENTATION = ("_project", "_report")
-#: known crossings, each with the change that removes it
-KNOWN = {
-    # the exact reference's RK4 sub-stepping reads the tableau from methods; it moves to the
-    # integration registry (issue #10, "one registry of integration operators")
-    ("sdpkit.reference", "sdpkit.methods.runge_kutta"),
-}
+#: known crossings, each with the change that removes it (none left: the exact reference reads
+#: the RK tableau from sdpkit.integration since issue #10's integration core)
+KNOWN: set[tuple[str, str]] = set()
 
 
 def layer(module: str) -> int:
@@ -130,6 +127,12 @@ def test_imports_point_down():
             elif target.split(".")[1:2] and target.split(".")[1] in CONSUMER_PACKAGES and me < CONSUMER:
                 bad.append(f"{rel}:{line}: {mod} imports the consumer {target}")
     assert not bad, "imports that point up a layer:\n" + "\n".join(dict.fromkeys(bad))
+
+
+def test_no_known_crossing_is_left_unused():
+    """A KNOWN crossing that no import uses any more is removed from the list."""
+    used = {(_module_name(f)[0], target) for f in PKG.rglob("*.py") for target, _ in sdpkit_imports(f)}
+    assert KNOWN <= used, sorted(KNOWN - used)
 
 
 def test_the_checker_sees_lazy_imports(tmp_path):
