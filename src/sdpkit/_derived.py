@@ -134,18 +134,20 @@ def _thin(x: np.ndarray, most: int) -> np.ndarray:
     return x[keep]
 
 
-def response_error(h_test: np.ndarray, h_ref: np.ndarray, scale: np.ndarray | None = None):
+def response_error(h_test: np.ndarray, h_ref: np.ndarray, scale: np.ndarray | None = None,
+                   peak: float | None = None):
     """The module's relative error measure: ``(error, tolerance)``; reliable if error <= tolerance.
 
     ``scale`` (the ``|C||X| + |D|`` of :func:`sdpkit._zeros.ss_eval`) raises the
     tolerance at a point where the state space is ill conditioned, to ``1e3 eps scale / |H|``
-    when that exceeds TOL; ``tolerance`` is the bound at the worst point.
+    when that exceeds TOL; ``tolerance`` is the bound at the worst point. ``peak`` (default:
+    the largest ``|h_ref|`` given) sets the floor ``FLOOR * peak``.
     """
     ok = np.isfinite(h_ref)
     if not np.any(ok):
         return 0.0, TOL
     h_ref, h_test = h_ref[ok], h_test[ok]
-    peak = float(np.max(np.abs(h_ref)))
+    peak = float(np.max(np.abs(h_ref))) if peak is None else float(peak)
     den = np.maximum(np.abs(h_ref), FLOOR * peak) if peak > 0 else np.ones(len(h_ref))
     with np.errstate(invalid="ignore", over="ignore"):
         e = np.abs(h_test - h_ref) / den
@@ -236,8 +238,14 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
 
 
 def _weight(h, s):
-    w = 1.0 / np.maximum(1.0, s / np.maximum(np.abs(h), 1e-300))
-    return w / np.max(w)
+    """The weight of each check point in the gain fit (:func:`sdpkit._zeros.fit_gain`, a least
+    squares fit in the check's relative measure): ``1 / allow^2``, ``allow`` the tolerance
+    :func:`response_error` holds that point to (relative to TOL), so that the fit leans on
+    the points where the check is strict and not where the state space is ill conditioned."""
+    peak = float(np.max(np.abs(h))) if len(h) else 0.0
+    den = np.maximum(np.abs(h), FLOOR * peak) if peak > 0 else np.ones(len(h))
+    allow = np.maximum(1.0, 1e3 * _EPS * s / (den * TOL))
+    return 1.0 / allow**2
 
 
 def _deflated(A, B, C, D, pts, h, s, weight, dense: _Dense):
@@ -295,7 +303,8 @@ def zpk_from_equivalent(A, B, C, D, probe, others, label: str):
     return None
 
 
-def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense: _Dense | None = None):
+def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense: _Dense | None = None,
+                  shifts: tuple[float, ...] = (0.0, 1.0)):
     """The best staircase candidate: ``(zeros, gain, DerivedCheck)`` or None.
 
     Candidates: after ``j`` deflations (the first guess is the first non-negligible
@@ -305,11 +314,10 @@ def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense
     cluster near ``z = 1`` the same again on ``A - I`` (zeros shifted back by 1: the
     eigensolver's error is then relative to ``|A - I|``, not to ``|A| ~ 1``). Each gets
     its gain fitted at the check points; the most deflated candidate that agrees wins.
+    ``shifts``: the variants ``A - shift I`` tried, in order (a shift only for ``"z"``).
     """
     n = A.shape[0]
-    variants = [(np.asarray(A, float), 0.0)]
-    if domain == "z" and n:
-        variants.append((np.asarray(A, float) - np.eye(n), 1.0))
+    variants = [(np.asarray(A, float) - sh * np.eye(n), sh) for sh in shifts if sh == 0.0 or (domain == "z" and n)]
     cands = []
 
     def score(j, zj, label):
@@ -350,7 +358,7 @@ def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense
                     c = r
             return c
 
-        mine = []
+        mine: list = []
         for j in order:
             c = trial(j, True)
             if c is None:
@@ -362,33 +370,47 @@ def staircase_zpk(A, B, C, D, poles, pts, h, s, weight, domain: str = "z", dense
                     c2 = trial(j + 1, True)
                     if c2 is not None:
                         mine.append(c2)
-                break
+                got = _accept(mine, poles, dense)
+                if got is not None:
+                    j, zj, k, e, tol, lab = got
+                    return zj, k, DerivedCheck(e, tol, True, lab, len(pts), j)
+                # none of them holds between the check points: go on with the other counts
         cands += mine
-        if any(c[3] <= c[4] for c in mine):
-            break
     if not cands:
         return None
-    emin = min(c[3] for c in cands)
-    good = [c for c in cands if c[3] <= c[4] and c[3] <= max(10.0 * emin, 1e-3 * c[4])]
-    # between the check points too: a dense grid (a form can agree at the check points
-    # and still be off between them)
-    if dense is not None:
-        for c in sorted(good, key=lambda c: -c[0]):
-            de, dtol = dense.error(c[1], poles, c[2])
-            if de <= dtol:
-                return c[1], c[2], DerivedCheck(c[3], c[4], True, c[5], len(pts), c[0])
-            cands[cands.index(c)] = (*c[:3], de, dtol, c[5])
-        good = []
-    if good:
-        j, zj, k, e, tol, label = max(good, key=lambda c: c[0])
-        return zj, k, DerivedCheck(e, tol, True, label, len(pts), j)
     j, zj, k, e, tol, label = min(cands, key=lambda c: c[3] / c[4])
     return zj, k, DerivedCheck(e, tol, False, label, len(pts), j)
 
 
+def _accept(cands: list, poles, dense: _Dense | None):
+    """The most deflated of ``cands`` that agrees at the check points (and is not much worse
+    than the best there) and, where ``dense`` is given, on the dense grid too: a form can
+    agree at the check points and still be off between them. A candidate that fails the
+    dense grid gets the dense error in its place in ``cands`` (so it is never taken later)."""
+    agree = [c for c in cands if c[3] <= c[4]]
+    if not agree:
+        return None
+    emin = min(c[3] for c in agree)
+    good = [c for c in agree if c[3] <= max(10.0 * emin, 1e-3 * c[4])]
+    for c in sorted(good, key=lambda c: -c[0]):
+        if dense is None:
+            return c
+        de, dtol = dense.error(c[1], poles, c[2])
+        if de <= dtol:
+            return c
+        cands[next(i for i, x in enumerate(cands) if x is c)] = (*c[:3], de, dtol, c[5])
+    return None
+
+
 class _Dense:
     """The state space on a dense grid (400 angles up to 0.999 pi, or 400 frequencies for a
-    continuous system), evaluated once and only when a form is about to be accepted."""
+    continuous system), evaluated once and only when a form is about to be accepted, plus
+    points next to the form's own zeros that lie near the unit circle (the imaginary
+    axis): a zero misplaced by ``dz`` puts an error ``dz / |x - z|`` into the response,
+    which peaks over a width of about the zero's distance to the circle, narrower than
+    the grid's spacing (a Milne model passed the check points and the 400 angles but was
+    off 2.7e-8 between them). The poles are the state space's own, and their angles are
+    check points already."""
 
     def __init__(self, A, B, C, D, poles, domain: str):
         self._args = (A, B, C, D, np.asarray(poles, complex), domain)
@@ -407,13 +429,50 @@ class _Dense:
 
     def error(self, zeros, poles, gain) -> tuple[float, float]:
         pts, h, s = self._grid()
+        # the floor is the grid's (points next to a pole on the circle would raise the peak)
+        peak = float(np.max(np.abs(h))) if len(h) else None
+        A, B, C, D, own, domain = self._args
+        near = _away_from_poles(near_points(zeros, domain), np.concatenate([own, np.asarray(poles, complex)]))
+        if len(near):
+            h2, s2 = ss_eval(A, B, C, D, near)
+            fin = np.isfinite(h2)
+            pts, h, s = np.concatenate([pts, near[fin]]), np.concatenate([h, h2[fin]]), np.concatenate([s, s2[fin]])
         if not len(pts):
             return 0.0, TOL
-        return response_error(zpk_eval(zeros, poles, gain, pts), h, s)
+        return response_error(zpk_eval(zeros, poles, gain, pts), h, s, peak)
 
     def agrees(self, zeros, poles, gain) -> bool:
         e, tol = self.error(zeros, poles, gain)
         return bool(e <= tol)
+
+
+#: offsets (in units of a root's distance to the circle) of the points placed next to it
+_NEAR = np.array([-3.0, -1.5, -0.7, -0.3, 0.0, 0.3, 0.7, 1.5, 3.0])
+
+
+def near_points(roots: np.ndarray, domain: str = "z", within: float = 0.05, most: int = 24) -> np.ndarray:
+    """Points on the unit circle (``domain="z"``) or the imaginary axis next to the ``most``
+    roots nearest to it (closer than ``within``; relative to the largest root for ``"s"``):
+    at the root's angle (frequency) and ``_NEAR`` times its distance either side."""
+    r = np.asarray(roots, complex)
+    r = r[np.isfinite(r) & (np.abs(r) > 0)]
+    if not len(r):
+        return np.zeros(0, complex)
+    if domain == "z":
+        d, at, top = np.abs(np.abs(r) - 1.0), np.abs(np.angle(r)), 0.999 * np.pi
+    else:
+        scale = float(np.max(np.abs(r)))
+        d, at, top = np.abs(r.real) / scale, np.abs(r.imag), np.inf
+    sel = np.flatnonzero(d < within)
+    sel = sel[np.argsort(d[sel])][:most]
+    if not len(sel):
+        return np.zeros(0, complex)
+    if domain == "z":
+        x = at[sel, None] + _NEAR[None, :] * np.maximum(d[sel], 1e-9)[:, None]
+        x = np.unique(x[(x >= 0) & (x <= top)])
+        return np.exp(1j * x)
+    x = at[sel, None] + _NEAR[None, :] * np.maximum(np.abs(r.real[sel]), 1e-12 * scale)[:, None]
+    return 1j * np.unique(x[x >= 0])
 
 
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):

@@ -178,19 +178,27 @@ def pencil_zeros(A, b, c, d, count: int) -> np.ndarray | None:
     return a / bt
 
 
-def fit_gain(zeros, poles, h, pts, weight) -> float:
+def fit_gain(zeros, poles, h, pts, weight, floor: float = 1e-4) -> float:
     """The real gain k that best fits ``h ~ k * prod(x - z) / prod(x - p)`` at ``pts``.
 
-    A weighted mean of the pointwise ratios (weights ``weight``, e.g. 1 where the state
-    space is well conditioned, 0 where it is not).
+    Least squares in the check's own measure: the residual at a point is relative to
+    ``max(|h|, floor * peak |h|)`` and weighted by ``weight`` (e.g. 1 where the state space
+    is well conditioned, 0 where it is not). A point where the response is far below its
+    peak (next to a zero) then fixes the gain only as much as it matters there: the
+    ratio ``h / g`` of two small numbers carries the rounding of the zeros near it, and
+    an unweighted mean of such ratios put a 1e-2 error of one point into the gain.
     """
     g = zpk_eval(zeros, poles, 1.0, pts)
     ok = np.isfinite(g) & np.isfinite(h) & (np.abs(g) > 0) & (weight > 0)
     if not np.any(ok):
         return float("nan")
-    r = h[ok] / g[ok]
-    w = weight[ok]
-    return float(np.sum(w * r.real) / np.sum(w))
+    hv, gv, w = h[ok], g[ok], weight[ok]
+    den = np.maximum(np.abs(hv), floor * float(np.max(np.abs(hv))))
+    den = np.where(den > 0, den, 1.0)
+    a, b = gv / den, hv / den
+    with np.errstate(over="ignore", invalid="ignore"):
+        k = float(np.sum(w * (np.conj(a) * b).real) / np.sum(w * np.abs(a) ** 2))
+    return k
 
 
 def refine_zeros(A, B, C, D, zeros, iters: int = 3) -> np.ndarray:

@@ -168,10 +168,10 @@ def test_600_random_systems_every_method():
     print(f"\n{total} models, {flagged} flagged unreliable: {text}")
     assert not failures, failures[:10]
     assert all(s["models"] >= 40 for s in stats.values())
-    # flagged models are honest (state space used), but they should be rare: measured 4 of
-    # 1200 (milne 3, hamming 1; 28 before the realization, staircase and retry routes)
-    assert flagged <= 0.005 * total, text
-    assert all(s["flagged"] == 0 for name, s in stats.items() if name not in ("milne", "hamming")), text
+    # flagged models are honest (state space used), and none is flagged at orders <= 12:
+    # measured 0 of 1200 (28 at the start of session 3, 4 after it: Milne 3, Hamming 1,
+    # whose zeros were right but whose gain was fitted from ratios of tiny values)
+    assert sum(s["flagged_le12"] for s in stats.values()) == 0, text
 
 
 @pytest.mark.exhaustive

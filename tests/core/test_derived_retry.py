@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import sdpkit as sd
-from sdpkit._derived import response_error
-from sdpkit._modal import deflate_zero_part, modal_system, zero_cluster_radii
+from sdpkit._derived import _Dense, _weight, near_points, response_error, staircase_zpk
+from sdpkit._modal import deflate_zero_part, dense_points, modal_system, zero_cluster_radii
 from sdpkit._zeros import ss_eval, zpk_eval
 
 from .random_systems import random_case
@@ -96,7 +96,13 @@ def test_staircase_on_a_minus_i_for_poles_clustered_at_one():
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         m = sd.discretize(G, T, "rk2")
-    assert m.derived.reliable and "A - I" in m.derived.route
+    assert m.derived.reliable and m.derived.route.startswith("staircase")
+    # the A - I variant on its own (since the gain is fitted in the check's measure, the
+    # plain staircase agrees here too, and is tried first)
+    pts, h, s = m._probe
+    found = staircase_zpk(m.A, m.B, m.C, m.D, m.poles, pts, h, s, _weight(h, s), "z",
+                          _Dense(m.A, m.B, m.C, m.D, m.poles, "z"), shifts=(1.0,))
+    assert found is not None and found[2].reliable and "A - I" in found[2].route
     z = np.exp(1j * np.linspace(0, 0.999 * np.pi, 500))
     h, s = ss_eval(m.A, m.B, m.C, m.D, z)
     e, tol = response_error(zpk_eval(m.zeros, m.poles, m.gain, z), h, s)
@@ -137,16 +143,58 @@ def test_modal_system_is_the_same_system():
 
 @pytest.mark.parametrize("index, name", [(116, "milne"), (427, "hamming")])
 def test_modal_retry_rescues_a_predictor_corrector_model(index, name):
-    """Survey cases (seed 2026) whose own staircase zeros disagreed (Milne/Hamming: past
-    states and derivatives, clusters at 0 and near -1): the same method applied to the
-    modal form of the plant gives a zpk that agrees with the ORIGINAL model's state space
-    at the check points and on the dense grid; no warning, route says so."""
+    """Survey cases (seed 2026) whose own staircase zeros disagreed in session 3 (Milne/
+    Hamming: past states and derivatives, clusters at 0 and near -1; now their own
+    staircase agrees, since the gain is fitted in the check's measure): the same method
+    applied to the modal form of the plant gives a zpk that agrees with the ORIGINAL
+    model's state space at the check points and on the dense grid (the retry, called
+    directly), and the model itself is reliable without a warning."""
+    from sdpkit.methods import get_method
+    from sdpkit.methods._retry import _modal_retry
+
     G, T = _survey_case(2026, index)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         m = sd.discretize(G, T, name)
-    assert m.derived.reliable and m.derived.route.startswith("modal retry")
+    assert m.derived.reliable
+    meth = get_method(name)
+    got = _modal_retry(meth, G, T, meth.resolve_options(T, {}), m)
+    assert got is not None and got[3].reliable and got[3].route.startswith("modal retry")
     z = np.exp(1j * np.linspace(0.0005, 0.999 * np.pi, 700))  # a grid of its own
     h, s = ss_eval(m.A, m.B, m.C, m.D, z)
-    e, tol = response_error(zpk_eval(m.zeros, m.poles, m.gain, z), h, s)
-    assert e <= 4 * tol, (e, tol)
+    for zeros, poles, gain in ((m.zeros, m.poles, m.gain), got[:3]):
+        e, tol = response_error(zpk_eval(zeros, poles, gain, z), h, s)
+        assert e <= 4 * tol, (e, tol)
+
+
+def test_acceptance_looks_next_to_zeros_near_the_circle():
+    """A zero 1e-6 inside the unit circle, moved by 2e-13 along the circle: the error
+    peaks over a width of about 1e-6 rad around its angle, between the 400 dense angles
+    (which alone would accept the form); the acceptance also evaluates points next to
+    such zeros and refuses it. The state space is the arbiter."""
+    G = sd.zpk([-1e-4 + 0.7j, -1e-4 - 0.7j], [-0.3 + 2j, -0.3 - 2j, -1.0], 2.0)
+    m = sd.discretize(G, 0.01, "tustin")
+    i = int(np.argmax(m.zeros.imag))
+    zc = m.zeros[i]
+    assert abs(abs(zc) - 1) < 1e-5
+    dense = _Dense(m.A, m.B, m.C, m.D, m.poles, "z")
+    assert dense.agrees(m.zeros, m.poles, m.gain)
+    grid = dense_points("z")
+    h, s = ss_eval(m.A, m.B, m.C, m.D, grid)
+    # the largest shift the 400 angles alone accept
+    lo, hi = 1e-16, 1e-3
+    for _ in range(60):
+        mid = np.sqrt(lo * hi)
+        zz = m.zeros.copy()
+        zz[i] = zc * np.exp(1j * mid)
+        zz[np.argmin(m.zeros.imag)] = np.conj(zz[i])
+        e, tol = response_error(zpk_eval(zz, m.poles, m.gain, grid), h, s)
+        lo, hi = (mid, hi) if e <= tol else (lo, mid)
+    zz = m.zeros.copy()
+    zz[i] = zc * np.exp(1j * lo)
+    zz[np.argmin(m.zeros.imag)] = np.conj(zz[i])
+    e, tol = response_error(zpk_eval(zz, m.poles, m.gain, grid), h, s)
+    assert e <= tol  # the grid alone passes it
+    assert not dense.agrees(zz, m.poles, m.gain)  # the points next to the zero do not
+    near = near_points(zz)
+    assert len(near) and np.min(np.abs(np.angle(near) - np.angle(zz[i]))) == 0.0
