@@ -22,7 +22,7 @@ each frame (zero-order hold), which is also what a frame-by-frame :class:`Steppe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -93,7 +93,7 @@ def _is_signals(u: Any) -> bool:
 
 
 def _inputs(model, u: Any, t_final: Any, k0: int):
-    """``(t, U, sigs)`` for samples k0, k0 + 1, ... (U is (N, m))."""
+    """``(t, U, sigs)`` for samples k0, k0 + 1, ... (U is (N, m); t is None for held samples)."""
     m = model.B.shape[1]
     T = model.T
     if _is_signals(u):
@@ -120,9 +120,7 @@ def _inputs(model, u: Any, t_final: Any, k0: int):
         raise ValueError(f"input samples must have shape (N,) or (N, {m}), got {np.shape(u)}")
     if not np.all(np.isfinite(U)):
         raise ValueError("input samples contain non-finite values")
-    t = np.arange(k0, k0 + U.shape[0], dtype=float)
-    t *= T
-    return t, U, None
+    return None, U, None  # held samples: the times are needed only by the response (TimeGrid)
 
 
 def _at(sigs, t: np.ndarray) -> np.ndarray:
@@ -203,7 +201,7 @@ def _history_state(model, st: SimState, u_k: np.ndarray) -> SimState:
     return SimState("state", xd, k, T, model.method, st.startup)
 
 
-def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs):
+def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray | None, sigs):
     """Run self-start frames from ``st`` over the samples available; returns (Y, X, st, used)."""
     lay = model.history
     A, B, C, D = _plant(model)
@@ -228,7 +226,7 @@ def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs):
             Phi, gammas = rk
             xn = Phi @ x
             for c, G in gammas:
-                uc = uk if sigs is None or c == 0 else _at(sigs, np.array([t[used] + c * T]))[0]
+                uc = uk if sigs is None or c == 0 or t is None else _at(sigs, np.array([t[used] + c * T]))[0]
                 xn = xn + G @ uc
         else:
             xn = x + T * fs[-1]
@@ -247,7 +245,7 @@ def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs):
 # ------------------------------------------------------------------ the engine
 
 
-def _stage_inputs(model, U: np.ndarray, t: np.ndarray, sigs):
+def _stage_inputs(model, U: np.ndarray, t: np.ndarray | None, sigs):
     """``(Bs, Us)`` for the compiled loop: held inputs, or a signal at the stage times."""
     m = U.shape[1]
     if model.stages:
@@ -264,7 +262,7 @@ def _stage_inputs(model, U: np.ndarray, t: np.ndarray, sigs):
     return np.ascontiguousarray(model.B.reshape(1, *model.B.shape)), Us
 
 
-def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states: bool, allow_sos: bool = False):
+def advance(model, st: SimState, U: np.ndarray, t: np.ndarray | None, sigs, keep_states: bool, allow_sos: bool = False):
     """Simulate the samples ``U`` from ``st``: ``(Y, X or None, bad index or None, new state)``."""
     from . import kernels  # numba: compiled on first use
     if st.diverged:
@@ -309,7 +307,7 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
             if b >= 0:
                 bad = done + int(b)
         else:
-            Bs, Us = _stage_inputs(model, rest, t[done:], sigs)
+            Bs, Us = _stage_inputs(model, rest, None if t is None else t[done:], sigs)
             x0 = np.array(st.x, dtype=float)
             xout = np.empty_like(x0)
             Y, X, b = kernels.ss_filter_final(model.A, Bs, model.C, model.D, Us, x0, xout)[:3]
@@ -367,7 +365,11 @@ def simulate_model(model, u: Any, t_final: Any = None, *, x0: Any = None, states
     m = U.shape[1]
     y = Y[:, 0] if Y.shape[1] == 1 else Y
     uu = U[:, 0] if m == 1 else U
-    return DiscreteResponse(t=t, y=y, x=X if states else None, u=uu, method=model.method, T=model.T,
+    from .model import TimeGrid
+
+    # held samples: the times are made only when the response's t is read
+    times = cast(np.ndarray, TimeGrid(st.k, U.shape[0], model.T)) if t is None else t
+    return DiscreteResponse(t=times, y=y, x=X if states else None, u=uu, method=model.method, T=model.T,
                             diverged_at=bad, final_state=final)
 
 

@@ -56,6 +56,39 @@ STABILITY_TOL = 1e-9
 DEFERRED_WARNINGS: ContextVar[list[str] | None] = ContextVar("sdpkit_deferred_derived_warnings", default=None)
 
 
+@dataclass(frozen=True)
+class TimeGrid:
+    """The sample times ``(k0 + arange(n)) * T`` of a run, made into an array when read."""
+
+    k0: int
+    n: int
+    T: float
+
+    def array(self) -> np.ndarray:
+        t = np.arange(self.k0, self.k0 + self.n, dtype=float)
+        t *= self.T
+        return t
+
+
+class _Times:
+    """The ``t`` field of a response: an array, or a :class:`TimeGrid` turned into one the
+    first time ``t`` is read (a long run then allocates its times only if asked for them)."""
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError("t")  # no default: the dataclass field is required
+        v = obj.__dict__["_t"]
+        if isinstance(v, TimeGrid):
+            v = v.array()
+            obj.__dict__["_t"] = v
+        return v
+
+    def __set__(self, obj, value) -> None:
+        if "_t" in obj.__dict__:
+            raise AttributeError("cannot assign to field 't'")  # frozen like the other fields
+        obj.__dict__["_t"] = value
+
+
 @notebook_repr
 @dataclass(frozen=True, eq=False)
 class DiscreteResponse:
@@ -64,7 +97,8 @@ class DiscreteResponse:
     ``diverged_at`` is the first sample index where the state left the finite range
     (``kernels.LIMIT``), or None; samples from there on are NaN. ``final_state`` (a
     :class:`sdpkit._stepping.SimState`) is where the run stopped:
-    ``model.simulate(u2, state=r.final_state)`` continues it.
+    ``model.simulate(u2, state=r.final_state)`` continues it. ``t`` may be given as a
+    :class:`TimeGrid`; it reads as the array of sample times either way.
     """
 
     t: np.ndarray
@@ -79,6 +113,10 @@ class DiscreteResponse:
     @property
     def diverged(self) -> bool:
         return self.diverged_at is not None
+
+
+# after the dataclass is made (so the field stays required): t reads through _Times
+DiscreteResponse.t = _Times()  # type: ignore[assignment]
 
 
 def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
