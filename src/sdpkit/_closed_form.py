@@ -23,12 +23,16 @@ import math
 
 import numpy as np
 
-__all__ = ["MAX_CANCELLATION", "closed_form_response", "input_terms", "modal_response"]
+__all__ = ["MAX_CANCELLATION", "TARGET", "closed_form_response", "input_terms", "modal_response"]
 
 #: the sum of the terms' moduli may exceed the response's peak by at most this
 MAX_CANCELLATION = 1e3
 #: the eigenvector matrix of the (balanced) A may have at most this condition number
 MAX_COND = 1e4
+#: the modal route is taken only where the eigensolver's errors bound the result's error
+#: below this, relative to the peak (else the augmented exponential)
+TARGET = 1e-12
+_EPS = float(np.finfo(float).eps)
 _CHUNK = 32768
 
 
@@ -109,13 +113,23 @@ def modal_response(A, B, C, D, sigs, t: np.ndarray) -> np.ndarray | None:
     B = np.asarray(B, float) / sc[:, None]
     C = np.asarray(C, float) * sc[None, :]
     lam, V = np.linalg.eig(A)
-    if not _distinct(lam) or not np.all(np.isfinite(V)) or np.linalg.cond(V) > MAX_COND:
+    if not _distinct(lam) or not np.all(np.isfinite(V)):
+        return None
+    condV = float(np.linalg.cond(V))
+    if condV > MAX_COND:
         return None
     W = np.linalg.inv(V)
     CV = C @ V
     WB = W @ B
     R = CV.T[:, :, None] * WB[:, None, :]  # (n, p, m)
     n = A.shape[0]
+    # the eigensolver's error: each eigenvalue off by about eps |A| kappa_i (kappa_i its
+    # condition number), each residue by eps cond(V) relative; a slow mode of a stiff A
+    # then carries a phase error eps |A| kappa t that its amplitude can lift above 1e-11
+    # (a lightly damped pair driven near resonance: 1.2e-10 measured) - _sum_residues
+    # turns the route down where that bound is above TARGET of the peak
+    kappa = np.linalg.norm(W, axis=1) * np.linalg.norm(V, axis=0)
+    err = (_EPS * float(np.linalg.norm(A, 2)) * kappa, _EPS * condV)
 
     def taylor(q, k):
         M = q * np.eye(n) - A
@@ -126,7 +140,7 @@ def modal_response(A, B, C, D, sigs, t: np.ndarray) -> np.ndarray | None:
             out.append((-1) ** m * (C @ X))
         return np.array(out)
 
-    return _sum_residues(lam, R, terms, taylor, t)
+    return _sum_residues(lam, R, terms, taylor, t, err)
 
 
 def _distinct(p: np.ndarray) -> bool:
@@ -137,13 +151,16 @@ def _distinct(p: np.ndarray) -> bool:
     return bool(np.all(d.min(axis=1) > 1e-6 * scale))
 
 
-def _sum_residues(p, R, terms, taylor, t):
+def _sum_residues(p, R, terms, taylor, t, err=None):
     """``y(t)``, (N, outputs): residues ``R`` (n, p, m) at the poles, ``terms[j]`` the input
-    terms of input j, ``taylor(q, k)`` the (k + 1, p, m) Taylor coefficients of H at q."""
+    terms of input j, ``taylor(q, k)`` the (k + 1, p, m) Taylor coefficients of H at q.
+    ``err = (dp, dr)``: the poles' absolute errors (n,) and the residues' relative error,
+    where they were computed (eigenvectors); None where they are exact inputs (a zpk)."""
     t = np.asarray(t, float)
     n_out = R.shape[1]
     y = np.zeros((len(t), n_out))
     bound = np.zeros((len(t), n_out))
+    drift = np.zeros((len(t), n_out))  # what the poles' and residues' errors can add
     scale = np.maximum(np.abs(p), 1e-300)
     for j, tj in enumerate(terms):
         for q, k, a in tj:
@@ -157,6 +174,8 @@ def _sum_residues(p, R, terms, taylor, t):
                 E = np.exp(np.outer(tt, p))
                 acc = E @ ci
                 bnd = np.abs(E) @ np.abs(ci)
+                if err is not None:
+                    drift[s0:s0 + len(tt)] += (np.abs(E) * (err[0][None, :] * tt[:, None] + err[1])) @ np.abs(ci)
                 eq = np.exp(q * tt)
                 for m in range(k + 1):
                     w = (a * fk / math.factorial(k - m) * tt ** (k - m) * eq)[:, None] * tc[m][None, :]
@@ -166,5 +185,7 @@ def _sum_residues(p, R, terms, taylor, t):
                 bound[s0:s0 + len(tt)] += bnd
     peak = float(np.max(np.abs(y), initial=0.0))
     if not np.all(np.isfinite(y)) or peak == 0.0 or float(np.max(bound)) > MAX_CANCELLATION * peak:
+        return None
+    if float(np.max(drift)) > TARGET * peak:
         return None
     return y

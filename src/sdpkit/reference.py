@@ -155,7 +155,50 @@ def _augmented(system: LTISystem, sigs: list[Signal]):
     return M, Cz, z0
 
 
+def _split_stiff(M, Cz, z0):
+    """``[(M_i, C_i, z_i)]`` whose responses sum to ``Cz expm(M t) z0``: ``M`` split by a
+    sorted real Schur form and a Sylvester equation at the widest gap (ratio >= 10) in the
+    moduli of its eigenvalues, into the slow part (with the input's generator) and the
+    fast part. Each part is propagated on its own, so the slow part's exponentials have
+    norm |slow| t instead of |fast| t (their rounding, eps ||M t||, reached 5e-11 of the
+    peak for a stiff user ss driven near resonance). One part where there is no such gap
+    or the split would be ill conditioned."""
+    ev = np.sort(np.abs(np.linalg.eigvals(M)))
+    top = float(ev[-1]) if len(ev) else 0.0
+    best, r = 10.0, None
+    for lo, hi in zip(ev[:-1], ev[1:]):
+        if lo > 1e-12 * top and hi / lo >= best:
+            best, r = hi / lo, float(np.sqrt(lo * hi))
+    if r is None:
+        return [(M, Cz, z0)]
+    try:
+        Tm, Z, k = sla.schur(M, output="real", sort=lambda re, im: np.hypot(re, im) <= r)
+    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - reordering failure
+        return [(M, Cz, z0)]
+    n = M.shape[0]
+    if k in (0, n):
+        return [(M, Cz, z0)]
+    T11, T12, T22 = Tm[:k, :k], Tm[:k, k:], Tm[k:, k:]
+    try:
+        X = sla.solve_sylvester(T11, -T22, -T12)
+    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover
+        return [(M, Cz, z0)]
+    if not np.all(np.isfinite(X)) or float(np.max(np.abs(X), initial=0.0)) > 1e6:
+        return [(M, Cz, z0)]
+    zz = Z.T @ z0
+    cz = Cz @ Z
+    return [(T11, cz[:, :k], zz[:k] - X @ zz[k:]), (T22, cz[:, :k] @ X + cz[:, k:], zz[k:])]
+
+
 def _exact_uniform(M, Cz, z0, T, N):
+    return sum(_uniform_part(Mi, Ci, zi, T, N) for Mi, Ci, zi in _split_stiff(M, Cz, z0))
+
+
+def _exact_grid(M, Cz, z0, t):
+    return sum(_grid_part(Mi, Ci, zi, t) for Mi, Ci, zi in _split_stiff(M, Cz, z0))
+
+
+def _uniform_part(M, Cz, z0, T, N):
     from .kernels import ss_filter
 
     Phi = np.ascontiguousarray(sla.expm(M * T))
@@ -172,7 +215,7 @@ def _exact_uniform(M, Cz, z0, T, N):
     return Y
 
 
-def _exact_grid(M, Cz, z0, t):
+def _grid_part(M, Cz, z0, t):
     Z = np.empty((len(t), len(z0)))
     z = z0.copy()
     tprev = 0.0

@@ -89,8 +89,10 @@ def test_closed_form_references_on_further_seeds(seed):
 
 def test_user_state_space_reference_through_its_eigenvectors():
     """A user's ss (here the cascade copied into ss()) takes the modal closed form where
-    its eigenvectors are well conditioned; arbiter: 40-digit expm of the augmented matrix
-    of that same ss (a user's realization is its own truth)."""
+    its eigenvectors are well conditioned and the eigensolver's errors (eps |A| kappa_i
+    per pole, times t and the mode's amplitude) stay below 1e-12 of the peak, else the
+    augmented exponential; arbiter: 40-digit expm of the augmented matrix of that same ss
+    (a user's realization is its own truth)."""
     import warnings
 
     rng = np.random.default_rng(2027)
@@ -118,5 +120,63 @@ def test_user_state_space_reference_through_its_eigenvectors():
             z = mp.expm(Mm * mp.mpf(float(r.t[k]))) * mp.matrix(z0.tolist())
             ex = float(sum(mp.mpf(Cz[j]) * z[j] for j in range(n + 2)))
             worst = max(worst, abs(r.y[k] - ex) / np.max(np.abs(r.y)))
-    assert used >= 3
+    assert used >= 1  # measured 1 of 4 (3 of 4 before the eigenvalue-error bound)
+    assert worst < 1e-11, worst  # measured 3.2e-13
+
+
+def _hard_user_ss(rng, kind):
+    """A user's ss (a random similarity of real blocks): a Jordan pair of lightly damped
+    modes and a double real pole ("repeated"), two lightly damped pairs 1e-4 apart in
+    frequency ("close": well-conditioned eigenvectors, but a stiff A puts eps |A| into
+    their eigenvalues), or an almost undamped pair ("resonant"); stiff poles with each."""
+    import scipy.linalg as sla
+
+    w = 10 ** rng.uniform(-0.5, 0.5)
+    if kind == "repeated":
+        z = 10 ** rng.uniform(-3, -1.5)
+        a, b = -z * w, w
+        bl = [np.array([[a, b, 1, 0], [-b, a, 0, 1], [0, 0, a, b], [0, 0, -b, a]]),
+              np.array([[-w, 1.0], [0, -w]]), np.array([[-300 * w]])]
+    elif kind == "close":
+        bl = [np.array([[-z * w, w + dw], [-(w + dw), -z * w]])
+              for z, dw in ((10 ** rng.uniform(-3, -2), 0.0), (10 ** rng.uniform(-3, -2), 1e-4 * w))]
+        bl += [np.array([[-30 * w]]), np.array([[-300 * w, 0], [0, -900 * w]])]
+    else:
+        bl = [np.array([[-1e-9 * w, w], [-w, -1e-9 * w]]), np.array([[-500 * w]])]
+    A0 = sla.block_diag(*bl)
+    n = A0.shape[0]
+    S = np.eye(n) + 0.3 * rng.standard_normal((n, n))
+    return np.linalg.solve(S, A0 @ S), rng.standard_normal((n, 1)), rng.standard_normal((1, n)), w
+
+
+@pytest.mark.parametrize("kind", ["repeated", "close", "resonant"])
+def test_user_state_space_with_repeated_close_or_resonant_poles(kind):
+    """Repeated (defective) poles, eigenvalues 1e-4 apart driven near resonance, and an
+    undamped pair driven at its frequency, in a user's ss with stiff poles: the sine
+    reference agrees with the 40-digit expm of the augmented matrix of that ss to 1e-11 of
+    its peak (before the modal route bounded the eigensolver's errors, "close" reached
+    3.8e-9 through it on this seed)."""
+    import warnings
+
+    mp.mp.dps = 40
+    rng = np.random.default_rng({"repeated": 11, "close": 3, "resonant": 13}[kind])
+    A, B, C, w = _hard_user_ss(rng, kind)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        S = sd.ss(A, B, C, np.zeros((1, 1)))
+    tf = 20.0 / w
+    sig = sd.sine(1.0, w if kind == "resonant" else 1.0068 * w)
+    r = sd.reference(S, sig, T=tf / 2000, t_final=tf)
+    F, H, w0 = sig.generator()
+    n = S.order
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n], M[:n, n:], M[n:, n:] = S.A, S.B @ H, F
+    Cz = np.hstack([S.C, S.D @ H])[0]
+    z0 = np.concatenate([np.zeros(n), w0])
+    Mm = mp.matrix(M.tolist())
+    worst = 0.0
+    for k in (len(r.t) // 2, len(r.t) - 1):
+        z = mp.expm(Mm * mp.mpf(float(r.t[k]))) * mp.matrix(z0.tolist())
+        ex = float(sum(mp.mpf(Cz[j]) * z[j] for j in range(n + 2)))
+        worst = max(worst, abs(r.y[k] - ex) / np.max(np.abs(r.y)))
     assert worst < 1e-11, worst
