@@ -168,10 +168,11 @@ def test_modal_retry_rescues_a_predictor_corrector_model(index, name):
 
 
 def test_acceptance_looks_next_to_zeros_near_the_circle():
-    """A zero 1e-6 inside the unit circle, moved by 2e-13 along the circle: the error
-    peaks over a width of about 1e-6 rad around its angle, between the 400 dense angles
-    (which alone would accept the form); the acceptance also evaluates points next to
-    such zeros and refuses it. The state space is the arbiter."""
+    """A zero 1e-6 inside the unit circle, moved along the circle by the largest angle the
+    400 dense angles alone accept (2.3e-12 rad): the error peaks over a width of about
+    1e-6 rad around its angle, between the grid's points; the acceptance also evaluates
+    points next to such zeros, finds 7.5e-7 there (tolerance 2.5e-9) and refuses it. The
+    state space is the arbiter."""
     G = sd.zpk([-1e-4 + 0.7j, -1e-4 - 0.7j], [-0.3 + 2j, -0.3 - 2j, -1.0], 2.0)
     m = sd.discretize(G, 0.01, "tustin")
     i = int(np.argmax(m.zeros.imag))
