@@ -476,10 +476,10 @@ def near_points(roots: np.ndarray, domain: str = "z", within: float = 0.05, most
         return np.zeros(0, complex)
     if domain == "z":
         x = at[sel, None] + _NEAR[None, :] * np.maximum(d[sel], 1e-9)[:, None]
-        x = np.unique(x[(x >= 0) & (x <= top)])
+        x = _unique(x[(x >= 0) & (x <= top)])
         return np.exp(1j * x)
     x = at[sel, None] + _NEAR[None, :] * np.maximum(np.abs(r.real[sel]), 1e-12 * scale)[:, None]
-    return 1j * np.unique(x[x >= 0])
+    return 1j * _unique(x[x >= 0])
 
 
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
