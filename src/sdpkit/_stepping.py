@@ -22,7 +22,7 @@ each frame (zero-order hold), which is also what a frame-by-frame :class:`Steppe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -88,7 +88,7 @@ def _is_signals(u: Any) -> bool:
 
 
 def _inputs(model, u: Any, t_final: Any, k0: int):
-    """``(t, U, sigs)`` for samples k0, k0 + 1, ... (U is (N, m))."""
+    """``(t, U, sigs)`` for samples k0, k0 + 1, ... (U is (N, m); t is None for held samples)."""
     m = model.B.shape[1]
     T = model.T
     if _is_signals(u):
@@ -115,9 +115,7 @@ def _inputs(model, u: Any, t_final: Any, k0: int):
         raise ValueError(f"input samples must have shape (N,) or (N, {m}), got {np.shape(u)}")
     if not np.all(np.isfinite(U)):
         raise ValueError("input samples contain non-finite values")
-    t = np.arange(k0, k0 + U.shape[0], dtype=float)
-    t *= T
-    return t, U, None
+    return None, U, None  # held samples: the times are needed only by the response (TimeGrid)
 
 
 def _at(sigs, t: np.ndarray) -> np.ndarray:
@@ -187,7 +185,7 @@ def _history_state(model, st: SimState, u_k: np.ndarray, maps=None) -> SimState:
     return SimState("state", xd[:, 0], st.k, model.T, model.method, st.startup)
 
 
-def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, maps=None):
+def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray | None, sigs, maps=None):
     """Run self-start frames from ``st`` over the samples available; returns (Y, st, used)
     (compiled: :func:`sdpkit._startup_kernels.run_frames`, the exported C's arithmetic)."""
     from ._startup_kernels import maps_of, run_frames
@@ -198,7 +196,7 @@ def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, maps
     xs, fs = np.asarray(st.xs), np.asarray(st.fs).reshape(-1, lay.n)
     Uf = U[:used, :, None]
     Ust = None
-    if sigs is not None and maps.rk and any(c != 0 for c in maps.cs):
+    if sigs is not None and t is not None and maps.rk and any(c != 0 for c in maps.cs):
         Ust = np.empty((used, len(maps.cs), U.shape[1], 1))
         for g, c in enumerate(maps.cs):
             Ust[:, g, :, 0] = U[:used] if c == 0 else _at(sigs, t[:used] + c * model.T)
@@ -211,7 +209,7 @@ def _startup_steps(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, maps
 # ------------------------------------------------------------------ the engine
 
 
-def _stage_inputs(model, U: np.ndarray, t: np.ndarray, sigs):
+def _stage_inputs(model, U: np.ndarray, t: np.ndarray | None, sigs):
     """``(Bs, Us)`` for the compiled loop: held inputs, or a signal at the stage times."""
     m = U.shape[1]
     if model.stages:
@@ -228,7 +226,7 @@ def _stage_inputs(model, U: np.ndarray, t: np.ndarray, sigs):
     return np.ascontiguousarray(model.B.reshape(1, *model.B.shape)), Us
 
 
-def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states: bool, allow_sos: bool = False):
+def advance(model, st: SimState, U: np.ndarray, t: np.ndarray | None, sigs, keep_states: bool, allow_sos: bool = False):
     """Simulate the samples ``U`` from ``st``: ``(Y, X or None, bad index or None, new state)``."""
     from . import kernels  # numba: compiled on first use
     if st.diverged:
@@ -276,7 +274,10 @@ def advance(model, st: SimState, U: np.ndarray, t: np.ndarray, sigs, keep_states
             if b >= 0:
                 bad = done + int(b)
         else:
-            Bs, Us = _stage_inputs(model, rest, t[done:], sigs)
+            Bs, Us = _stage_inputs(model, rest, None if t is None else t[done:], sigs)
+            if Bs.flags.writeable:  # read-only like the model's matrices: one compiled specialization
+                Bs = Bs.view()
+                Bs.flags.writeable = False
             x0 = np.array(st.x, dtype=float)
             xout = np.empty_like(x0)
             Y, X, b = kernels.ss_filter_final(model.A, Bs, model.C, model.D, Us, x0, xout)[:3]
@@ -334,7 +335,11 @@ def simulate_model(model, u: Any, t_final: Any = None, *, x0: Any = None, states
     m = U.shape[1]
     y = Y[:, 0] if Y.shape[1] == 1 else Y
     uu = U[:, 0] if m == 1 else U
-    return DiscreteResponse(t=t, y=y, x=X if states else None, u=uu, method=model.method, T=model.T,
+    from .model import TimeGrid
+
+    # held samples: the times are made only when the response's t is read
+    times = cast(np.ndarray, TimeGrid(st.k, U.shape[0], model.T)) if t is None else t
+    return DiscreteResponse(t=times, y=y, x=X if states else None, u=uu, method=model.method, T=model.T,
                             diverged_at=bad, final_state=final)
 
 

@@ -47,12 +47,9 @@ CONSUMER_PACKAGES = ("codegen", "realtime", "parallel")
 #: inside design/nonlinear/precision, the modules that run project tables and build report
 #: sections belong to the consumer layer (figures are plain matplotlib: they stay)
 PRESENTATION = ("_project", "_report")
-#: known crossings, each with the change that removes it
-KNOWN = {
-    # the exact reference's RK4 sub-stepping reads the tableau from methods; it moves to the
-    # integration registry (issue #10, "one registry of integration operators")
-    ("sdpkit.reference", "sdpkit.methods.runge_kutta"),
-}
+#: known crossings, each with the change that removes it (none left: the exact reference reads
+#: the RK tableau from sdpkit.integration since issue #10's integration core)
+KNOWN: set[tuple[str, str]] = set()
 
 
 def layer(module: str) -> int:
@@ -132,6 +129,12 @@ def test_imports_point_down():
     assert not bad, "imports that point up a layer:\n" + "\n".join(dict.fromkeys(bad))
 
 
+def test_no_known_crossing_is_left_unused():
+    """A KNOWN crossing that no import uses any more is removed from the list."""
+    used = {(_module_name(f)[0], target) for f in PKG.rglob("*.py") for target, _ in sdpkit_imports(f)}
+    assert KNOWN <= used, sorted(KNOWN - used)
+
+
 def test_the_checker_sees_lazy_imports(tmp_path):
     # a function-level import is found as well as a module-level one
     src = "import numpy\n\ndef f():\n    from ..design.td import td\n    from . import mapping\n"
@@ -149,7 +152,9 @@ def _fresh(code: str) -> dict:
     env_code = ("import sys, json\n" + code +
                 "\nmods = sorted(m for m in sys.modules if m == 'sdpkit' or m.startswith('sdpkit.'))"
                 "\nprint(json.dumps({'sdpkit': mods, 'numba': 'numba' in sys.modules,"
-                " 'scipy.signal': 'scipy.signal' in sys.modules, 'scipy': 'scipy' in sys.modules}))")
+                " 'scipy.signal': 'scipy.signal' in sys.modules, 'scipy': 'scipy' in sys.modules,"
+                " 'scipy.linalg': 'scipy.linalg' in sys.modules, 'pydantic': 'pydantic' in sys.modules,"
+                " 'numpy.ma': 'numpy.ma' in sys.modules}))")
     out = subprocess.run([sys.executable, "-c", env_code], capture_output=True, text=True, timeout=120, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -168,12 +173,19 @@ def test_discretize_tustin_command_loads_no_design_nonlinear_or_precision_module
     assert loaded == []
     assert not r["numba"] and not r["scipy.signal"]
     assert "sdpkit.methods.mapping" in r["sdpkit"]
+    # the startup cost of a small command (issue #17): scipy.linalg (~0.4 s, numpy LU and
+    # balancing in sdpkit._linalg instead), pydantic (typer 0.29; pinned below it) and
+    # numpy.ma (np.unique's first call) are not loaded
+    assert not r["scipy"], "sdp discretize --method tustin imported scipy"
+    assert not r["pydantic"], "the CLI imported pydantic (typer >= 0.29?)"
+    assert not r["numpy.ma"]
 
 
 def test_library_discretize_loads_no_designer():
     r = _fresh("import sdpkit\nm = sdpkit.discretize(sdpkit.tf([1.0], [1.0, 1.4, 1.0]), 0.1, 'tustin')\n"
                "assert m.T == 0.1")
     assert [m for m in r["sdpkit"] if m.startswith(("sdpkit.design", "sdpkit.nonlinear", "sdpkit.precision"))] == []
+    assert not r["scipy.linalg"] and not r["numba"]
 
 
 @pytest.mark.parametrize("name", ["fo", "sage-ls", "td"])
