@@ -30,10 +30,10 @@ from ._derived import (
     derive_siso_zpk,
     response_error,
     sos_eval,
-    zpk_sections,
 )
 from ._frozen import StateSpaceShape, freeze
 from ._repr import notebook_repr
+from ._sections import zpk_sections
 from ._zeros import ss_eval, zpk_eval
 from .systems import LTISystem
 
@@ -123,7 +123,7 @@ DiscreteResponse.t = _Times()  # type: ignore[assignment]
 def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
     """Second-order sections of ``gain prod(z - zeros) / prod(z - poles)`` (no time advance).
 
-    See :func:`sdpkit._derived.zpk_sections` (nearest pairing, numerators right-aligned,
+    See :func:`sdpkit._sections.zpk_sections` (nearest pairing, numerators right-aligned,
     so that a model with fewer zeros than poles keeps its delays).
     """
     return zpk_sections(zeros, poles, gain)

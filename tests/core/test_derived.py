@@ -96,12 +96,19 @@ def _grid_error(m):
     w = np.linspace(0.0, 0.999 * np.pi / m.T, 160)
     zz = np.exp(1j * w * m.T)
     h, s = ss_eval(m.A, m.B, m.C, m.D, zz)
+    # the relative measure's floor from the true peak: a lightly damped resonance falls
+    # between 160 grid points, so the response is also evaluated at the poles' angles
+    ang = np.abs(np.angle(np.asarray(m.poles)))
+    ang = ang[(ang > 0.0) & (ang < 0.999 * np.pi)]
+    hp = ss_eval(m.A, m.B, m.C, m.D, np.exp(1j * ang))[0] if ang.size else np.zeros(0)
+    hp = hp[np.isfinite(hp)]
+    peak = max(float(np.max(np.abs(h[np.isfinite(h)]), initial=0.0)), float(np.max(np.abs(hp), initial=0.0)))
     # (Runge-Kutta models answer freqresp for an input evaluated inside the step; their
     # held-input state space is what the zpk and sections derive from)
-    out = {} if m.stages else {"freqresp": response_error(m.freqresp(w), h, s)}
+    out = {} if m.stages else {"freqresp": response_error(m.freqresp(w), h, s, peak=peak)}
     if m.derived.reliable:
-        out["zpk"] = response_error(zpk_eval(m.zeros, m.poles, m.gain, zz), h, s)
-        out["sos"] = response_error(sos_eval(m.sos, zz), h, s)
+        out["zpk"] = response_error(zpk_eval(m.zeros, m.poles, m.gain, zz), h, s, peak=peak)
+        out["sos"] = response_error(sos_eval(m.sos, zz), h, s, peak=peak)
     return out
 
 
