@@ -50,7 +50,7 @@ if new:
     fs.finish = finish
 from sdpkit.project import project_sections
 title, secs = project_sections(sys.argv[1])
-figs = {f.name: f.build() for s in secs for f in s.figures}
+figs = {f.name: (f.build() if hasattr(f, "build") else f.figure) for s in secs for f in s.figures}  # the base has no builders
 t = time.process_time()
 if new:
     from sdpkit._figrender import render_pngs
