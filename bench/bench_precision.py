@@ -195,10 +195,21 @@ def simulation_part(a):
     for name, tt, same in rows:
         extra = "" if same is None else ("  (bit-identical to native float32)" if same else "  (DIFFERS from native)")
         print(f"  {name:36s} {tt:9.3f} {tt / a.steps * 1e9:9.1f} {tt / t_nat:8.1f}x{extra}")
-        if name == "emulated binary32 / nearest":
-            result("precision.emulated_ab2_slowdown", tt / t_nat, peer="native float32 AB-2 loop", target="<= 10",
-                   unit="time ratio emulated/native", ns_per_step=tt / a.steps * 1e9, steps=a.steps)
-
+    # the headline is the emulator's own arithmetic: binary32 / nearest runs on the hardware
+    # (bit-identical by design), so the slowest deterministic emulated row is the one held to
+    # the target; stochastic rounding (one random draw per operation) is reported beside it
+    emulated = {name: tt for name, tt, _ in rows if name.startswith("emulated") and name != "emulated binary32 / nearest"}
+    det = {n: tt for n, tt in emulated.items() if "stochastic" not in n}
+    if det:
+        worst = max(det, key=det.__getitem__)
+        result("precision.emulated_ab2_slowdown", det[worst] / t_nat, peer="native float32 AB-2 loop",
+               target="<= 10", unit="time ratio emulated/native", case=worst,
+               ns_per_step=det[worst] / a.steps * 1e9, steps=a.steps)
+    for n, tt in emulated.items():
+        if "stochastic" in n:
+            result("precision.emulated_ab2_stochastic_slowdown", tt / t_nat, peer="native float32 AB-2 loop",
+                   target="reported", unit="time ratio emulated/native", case=n,
+                   ns_per_step=tt / a.steps * 1e9, steps=a.steps)
 
 if __name__ == "__main__":
     main()

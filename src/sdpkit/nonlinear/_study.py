@@ -191,7 +191,7 @@ class ARSOStudy(Tidy):
         lev = self.levels[(man, k)]
         r = lev.result
         if lev.is_arso_result:
-            return f"ARSO-{k} ({r.successes} successes / {r.trials} trials)"
+            return f"ARSO-{k} ({r.successes} {'success' if r.successes == 1 else 'successes'} / {r.trials} trials)"
         return f"ARSO-{k} = {lev.kept_start} (0 successes / {r.trials} trials)"
 
     def table_1_1(self):
