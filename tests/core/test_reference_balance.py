@@ -50,20 +50,24 @@ def _exact(G, kind, w0, ts):
     return np.array(out)
 
 
-def test_ramp_and_sine_references_on_stiff_lightly_damped_systems():
-    rng = np.random.default_rng(2027)
+def _errors(rng, n_systems: int, n_points: int) -> list[float]:
+    """Relative errors of ramp and sine references against the 40-digit closed form."""
     errs = []
-    for _ in range(16):
+    for _ in range(n_systems):
         G = _case(rng)
         wmin = min(abs(p) for p in G.poles)
         tf = 20.0 / wmin
         for kind in ("ramp", "sine"):
             w0 = float(wmin * rng.uniform(0.5, 2.0))
             r = sd.reference(G, sd.ramp() if kind == "ramp" else sd.sine(1.0, w0), T=tf / 2000, t_final=tf)
-            idx = np.linspace(0, len(r.t) - 1, 12).astype(int)
+            idx = np.linspace(0, len(r.t) - 1, n_points).astype(int)
             ex = _exact(G, kind, w0, r.t[idx])
-            errs.append(np.max(np.abs(r.y[idx] - ex)) / np.max(np.abs(ex)))
-    errs = np.array(errs)
+            errs.append(float(np.max(np.abs(r.y[idx] - ex)) / np.max(np.abs(ex))))
+    return errs
+
+
+def test_ramp_and_sine_references_on_stiff_lightly_damped_systems():
+    errs = np.array(_errors(np.random.default_rng(2027), 16, 12))
     # before the realization was balanced the worst of these reached 4e-6; the closed form
     # (partial fractions, nothing propagated): median 6e-16, max 5.5e-14
     assert np.max(errs) < 1e-12, np.sort(errs)[-5:]
@@ -72,18 +76,7 @@ def test_ramp_and_sine_references_on_stiff_lightly_damped_systems():
 @pytest.mark.parametrize("seed", [0, 5])
 def test_closed_form_references_on_further_seeds(seed):
     """Seeds where the propagated exponential missed 1e-11 (up to 8e-8, seed 5)."""
-    rng = np.random.default_rng(seed)
-    worst = 0.0
-    for _ in range(8):
-        G = _case(rng)
-        wmin = min(abs(p) for p in G.poles)
-        tf = 20.0 / wmin
-        for kind in ("ramp", "sine"):
-            w0 = float(wmin * rng.uniform(0.5, 2.0))
-            r = sd.reference(G, sd.ramp() if kind == "ramp" else sd.sine(1.0, w0), T=tf / 2000, t_final=tf)
-            idx = np.linspace(0, len(r.t) - 1, 6).astype(int)
-            ex = _exact(G, kind, w0, r.t[idx])
-            worst = max(worst, float(np.max(np.abs(r.y[idx] - ex)) / np.max(np.abs(ex))))
+    worst = max(_errors(np.random.default_rng(seed), 8, 6))
     assert worst < 1e-11, worst  # measured 4.7e-15 (seed 0), 5.7e-14 (seed 5)
 
 
