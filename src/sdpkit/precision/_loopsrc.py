@@ -15,6 +15,8 @@ past before k = 0) and ``F`` (``F[q] = f(k - 1 - q)``), so a run can stop after 
 and go on where it stopped (``k0`` is the global index of the first step).
 """
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -183,3 +185,105 @@ def sim(P, ops, U, Uc, tk, tc, prog, aT, w, sc, n_start, start, k0, n_steps, Xh,
             Xh[0, i] = xn[i]
             X[k + 1, i] = xn[i]
     return -1
+
+
+@njit(cache=CACHE, nogil=True, error_model="numpy")
+def sim_errors(P, ops, U, Uc, tk, tc, kind, PA, PC, CA, CC, VT, GT, TT, tol, AT, w, sc, n_start, start, NS, REF,
+               OFF, R, E, BAD):
+    """Runs of one configuration over several steps, from rest, in one call (the word-length
+    study): run j is ``sim`` with the program row j (``PA[j]`` ... ``TT[j]``, ``AT[j]``) for
+    ``NS[j]`` steps, and ``E[j, i]`` the error measure of state i: the mean over k >= 1 of
+    ``|x_i(k) - REF[OFF[j] + k, i]|`` (summed in numpy's order for a mean over axis 0),
+    divided by ``R[i]`` (> 0), and +inf where that is not finite. ``BAD[j]``: ``sim``'s
+    return value (-1, or the step where an implicit step did not converge; the run stops
+    there). ``U``, ``Uc``, ``tk``, ``tc`` have at least ``max(NS) + 1`` samples."""
+    n = E.shape[1]
+    H = VT.shape[1]
+    k0 = np.int64(0)  # a typed zero: a literal 0 would compile another specialisation of sim
+    for j in range(NS.size):
+        N = NS[j]
+        prog = (kind, PA[j], PC[j], CA[j], CC[j], VT[j], GT[j], TT[j], tol)
+        Xh = np.zeros((H, n))
+        F = np.zeros((H, n))
+        X = np.empty((N + 1, n))
+        bad = sim(P, ops, U, Uc, tk, tc, prog, AT[j], w, sc, n_start, start, k0, N, Xh, F, X)
+        BAD[j] = bad
+        if bad >= 0:
+            continue
+        o = OFF[j]
+        for i in range(n):
+            if n == 1:  # numpy reduces a single column as a contiguous array: pairwise
+                d = np.empty(N)
+                for k in range(N):
+                    d[k] = abs(X[k + 1, 0] - REF[o + k + 1, 0])
+                s = _pairwise(d, 0, N)
+            else:  # several columns: row by row
+                s = abs(X[1, i] - REF[o + 1, i])
+                for k in range(2, N + 1):
+                    s += abs(X[k, i] - REF[o + k, i])
+            e = (s / N) / R[i]
+            E[j, i] = e if math.isfinite(e) else math.inf
+
+
+@njit(cache=CACHE, inline="always", error_model="numpy")
+def _block(a, lo, n):
+    """numpy's pairwise sum of ``a[lo:lo + n]`` for ``n <= 128``: eight accumulators."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r = np.empty(8)
+    for q in range(8):
+        r[q] = a[lo + q]
+    i = 8
+    while i < n - (n % 8):
+        for q in range(8):
+            r[q] += a[lo + i + q]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=CACHE, error_model="numpy")
+def _pairwise(a, lo, n):
+    """``sum(a[lo:lo + n])`` in numpy's pairwise order: blocks of at most 128 (:func:`_block`),
+    a longer range split at ``n2 = n // 2`` rounded down to a multiple of 8 and summed
+    ``left + right``. The recursion is unrolled on an explicit stack (numba's disk cache
+    and recursive functions do not mix)."""
+    los = np.empty(64, dtype=np.int64)
+    ns = np.empty(64, dtype=np.int64)
+    phase = np.zeros(64, dtype=np.int64)
+    left = np.empty(64)
+    sp = 0
+    los[0] = lo
+    ns[0] = n
+    ret = 0.0
+    while sp >= 0:
+        m = ns[sp]
+        if m <= 128:
+            ret = _block(a, los[sp], m)
+            sp -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        if phase[sp] == 0:
+            phase[sp] = 1
+            los[sp + 1] = los[sp]
+            ns[sp + 1] = n2
+        elif phase[sp] == 1:
+            left[sp] = ret
+            phase[sp] = 2
+            los[sp + 1] = los[sp] + n2
+            ns[sp + 1] = m - n2
+        else:
+            ret = left[sp] + ret
+            phase[sp] = 0
+            sp -= 1
+            continue
+        sp += 1
+        phase[sp] = 0
+    return ret

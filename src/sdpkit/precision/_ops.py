@@ -46,7 +46,8 @@ from numba.extending import overload_method
 
 from . import _kernels as K
 
-__all__ = ["EmulatedOps", "NativeOps32", "NativeOps64", "emulated_ops", "native_ops", "seed_state"]
+__all__ = ["EmulatedOps", "EmulatedNearest", "EmulatedZero", "EmulatedUp", "EmulatedDown", "NativeOps32", "NativeOps64",
+           "emulated_ops", "native_ops", "seed_state"]
 
 _UNARY = ("sin", "cos", "tan", "exp", "log", "tanh", "atan")
 
@@ -65,6 +66,34 @@ class EmulatedOps(NamedTuple):
     sat: int
     mode: int
     state: np.ndarray
+
+
+class EmulatedNearest(EmulatedOps):
+    """:class:`EmulatedOps` with the rounding mode (nearest) fixed in the compiled type."""
+
+    __slots__ = ()
+
+
+class EmulatedZero(EmulatedOps):
+    """:class:`EmulatedOps` rounding toward zero, the mode fixed in the compiled type."""
+
+    __slots__ = ()
+
+
+class EmulatedUp(EmulatedOps):
+    """:class:`EmulatedOps` rounding toward +infinity, the mode fixed in the compiled type."""
+
+    __slots__ = ()
+
+
+class EmulatedDown(EmulatedOps):
+    """:class:`EmulatedOps` rounding toward -infinity, the mode fixed in the compiled type."""
+
+    __slots__ = ()
+
+
+#: the ops class of each deterministic rounding mode (stochastic keeps :class:`EmulatedOps`)
+_MODE_CLASS = {K.NEAREST: EmulatedNearest, K.ZERO: EmulatedZero, K.UP: EmulatedUp, K.DOWN: EmulatedDown}
 
 
 class NativeOps32(NamedTuple):
@@ -119,6 +148,43 @@ def _e_sqrt(o, a):
     return K.sqrt_scalar(a, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
+_R0 = np.int64(0)
+
+
+def _mode_kernels(mode: int) -> dict[str, Any]:
+    """The operations with ``mode`` a compile-time constant and only scalars passed (no
+    ops tuple, no random state): the rounding kernels' branches on the mode fold away.
+    The mode and the (unused) random bits enter as plain int64 values, not literals, so
+    the slow paths the fast ones call are the kernels' shared, disk-cached compilations
+    (one per process, not one per mode); LLVM still folds the constant into the fast path."""
+    m = np.int64(mode)
+
+    @njit(error_model="numpy")
+    def store(a, t, emin, emax, sub, sat):
+        return K.round_scalar(a, t, emin, emax, sub, sat, m, _R0)
+
+    @njit(error_model="numpy")
+    def add(a, b, t, emin, emax, sub, sat):
+        return K.add_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
+
+    @njit(error_model="numpy")
+    def mul(a, b, t, emin, emax, sub, sat):
+        return K.mul_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
+
+    @njit(error_model="numpy")
+    def div(a, b, t, emin, emax, sub, sat):
+        return K.div_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
+
+    @njit(error_model="numpy")
+    def sqrt(a, t, emin, emax, sub, sat):
+        return K.sqrt_scalar(a, t, emin, emax, sub, sat, m, _R0)
+
+    return {"store": store, "add": add, "mul": mul, "div": div, "sqrt": sqrt}
+
+
+_MODE_KERNELS = {mode: _mode_kernels(mode) for mode in _MODE_CLASS}
+
+
 def _f32(x):
     return np.float64(np.float32(x))
 
@@ -135,12 +201,26 @@ def _kind(o) -> str | None:
     if not isinstance(o, types.BaseNamedTuple):
         return None
     cls = o.instance_class
+    if cls in _MODE_BY_CLASS:
+        return "m"
     return {EmulatedOps: "e", NativeOps32: "32", NativeOps64: "64"}.get(cls)
+
+
+_MODE_BY_CLASS = {cls: mode for mode, cls in _MODE_CLASS.items()}
+
+
+def _mode_fn(o, name: str):
+    return _MODE_KERNELS[_MODE_BY_CLASS[o.instance_class]][name]
 
 
 def _impl_binary(name: str):
     def ol(o, a, b):
         kind = _kind(o)
+        if kind == "m":
+            fm = _mode_fn(o, "add" if name == "sub" else name)
+            if name == "sub":
+                return lambda o, a, b: fm(np.float64(a), -np.float64(b), o.t, o.emin, o.emax, o.subnormals, o.sat)
+            return lambda o, a, b: fm(np.float64(a), np.float64(b), o.t, o.emin, o.emax, o.subnormals, o.sat)
         if kind == "e":
             fn = {"add": _e_add, "sub": _e_sub, "mul": _e_mul, "div": _e_div}[name]
 
@@ -176,6 +256,9 @@ for _name in _BINARY:
 
 def _ol_store(o, a):
     kind = _kind(o)
+    if kind == "m":
+        fs = _mode_fn(o, "store")
+        return lambda o, a: fs(np.float64(a), o.t, o.emin, o.emax, o.subnormals, o.sat)
     if kind == "e":
         return lambda o, a: _e_store(o, np.float64(a))
     if kind == "32":
@@ -187,6 +270,9 @@ def _ol_store(o, a):
 
 def _ol_sqrt(o, a):
     kind = _kind(o)
+    if kind == "m":
+        fq = _mode_fn(o, "sqrt")
+        return lambda o, a: fq(np.float64(a), o.t, o.emin, o.emax, o.subnormals, o.sat)
     if kind == "e":
         return lambda o, a: _e_sqrt(o, np.float64(a))
     if kind == "32":
@@ -308,8 +394,16 @@ def emulated_ops(fmt, rounding: str = "nearest", rng: Any = None) -> EmulatedOps
         state = seed_state(rng)
     else:
         state = np.zeros(1, dtype=np.uint64)
-    t, emin, emax, sub, sat = fmt.params
-    return EmulatedOps(int(t), int(emin), int(emax), int(sub), int(sat), int(code), state)
+    return mode_ops(fmt.params, code, state)
+
+
+def mode_ops(params: Any, code: int, state: np.ndarray) -> EmulatedOps:
+    """The ops of a format's ``params`` and rounding ``code``: for a deterministic mode the
+    :class:`EmulatedOps` subclass that fixes the mode in the compiled type (same results,
+    about half the cost an operation), for stochastic rounding :class:`EmulatedOps`."""
+    t, emin, emax, sub, sat = params
+    cls = _MODE_CLASS.get(int(code), EmulatedOps)
+    return cls(int(t), int(emin), int(emax), int(sub), int(sat), int(code), state)
 
 
 def native_ops(dtype: Any = np.float32) -> NativeOps32 | NativeOps64:

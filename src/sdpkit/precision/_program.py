@@ -254,11 +254,55 @@ def program(m: Any, T: float, store: Storage, tol: float):
     the stage offsets (other than 0 and 1) at which the input is sampled.
     """
     a = method_arrays(m, T)
-    cs = sorted({float(c) for c in a.tab.c if c not in (0, 1)})
-    sc = np.array([-1 if c == 0 else (-2 if c == 1 else cs.index(float(c))) for c in a.tab.c], dtype=np.int64)
+    cs, sc = _stage_codes(a.tab)
     r = store.coef
     prog = (int(a.kind), r(a.pa), r(a.pc), r(a.ca), r(a.cc), r(a.vT), store.scalar(a.gT), store.scalar(T), float(tol))
     return prog, r(a.aT), a.w, sc, cs
+
+
+def _stage_codes(tab: Any) -> tuple[list[float], np.ndarray]:
+    """The stage offsets other than 0 and 1, and each stage's input code (see ``_stage``)."""
+    cs = sorted({float(c) for c in tab.c if c not in (0, 1)})
+    sc = np.array([-1 if c == 0 else (-2 if c == 1 else cs.index(float(c))) for c in tab.c], dtype=np.int64)
+    return cs, sc
+
+
+class ProgramRows(NamedTuple):
+    """:func:`program` for several steps at once, one row per step (``sim_errors``' layout):
+    ``PA[j]`` ... ``TT[j]`` and ``AT[j]`` are row j's stored ``pa`` ... ``T`` and ``aT``."""
+
+    kind: int
+    PA: np.ndarray
+    PC: np.ndarray
+    CA: np.ndarray
+    CC: np.ndarray
+    VT: np.ndarray
+    GT: np.ndarray
+    TT: np.ndarray
+    tol: float
+    AT: np.ndarray
+    w: np.ndarray
+    sc: np.ndarray
+    cs: list[float]
+
+
+def program_rows(m: Any, Ts: Sequence[float], store: Storage, tol: float) -> ProgramRows:
+    """The values :func:`program` stores for each step of ``Ts``, stacked; every array is
+    rounded in one call. Only for deterministic rounding: the stored values are then
+    element-wise roundings, equal to :func:`program`'s one by one (a stochastic stream
+    depends on the order of the values, so stochastic runs use :func:`program`)."""
+    if store.code == K.STOCHASTIC:
+        raise ValueError("program_rows is for deterministic rounding modes (stochastic: program)")
+    rows = [method_arrays(m, float(T)) for T in Ts]
+    a0 = rows[0]
+    cs, sc = _stage_codes(a0.tab)
+
+    def stack(name: str) -> np.ndarray:
+        return np.ascontiguousarray(store.coef(np.array([getattr(a, name) for a in rows], dtype=float)))
+
+    return ProgramRows(int(a0.kind), stack("pa"), stack("pc"), stack("ca"), stack("cc"), stack("vT"), stack("gT"),
+                       np.ascontiguousarray(store.coef(np.array([float(T) for T in Ts]))), float(tol), stack("aT"),
+                       a0.w, sc, cs)
 
 
 def startup_of(startup: Any, m: Any) -> tuple[str, int, int]:

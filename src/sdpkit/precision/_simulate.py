@@ -281,7 +281,7 @@ def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, 
 
 
 def _emulated(run: _Run, rng: Any, linear: bool = False):
-    from ._ops import EmulatedOps, NativeOps32, NativeOps64
+    from ._ops import NativeOps32, NativeOps64, mode_ops
 
     _HARDWARE = {(24, -126, 127, 1, 0): NativeOps32, (53, -1022, 1023, 1, 0): NativeOps64}
 
@@ -296,8 +296,7 @@ def _emulated(run: _Run, rng: Any, linear: bool = False):
         # correctly rounded float32/float64 operations are this format's: the same bits
         ops_hw = _HARDWARE[tuple(fmt.params)]()
         return ops_hw, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
-    ops = EmulatedOps(int(t), int(emin), int(emax), int(sub), int(sat), int(code),
-                      np.array([keys[2]], dtype=np.uint64))
+    ops = mode_ops(fmt.params, code, np.array([keys[2]], dtype=np.uint64))
     return ops, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
 
 

@@ -39,6 +39,7 @@ from ._formats import canonical_rounding, get_format
 from ._program import get_integrator
 from ._program import matrix as _matrix
 from ._simulate import simulate_linear
+from ._studyrun import configuration_errors, run_tasks, stacked_references
 
 __all__ = [
     "error_measure",
@@ -276,29 +277,12 @@ def _steps_grid(T: Any, T_min: float | None, T_max: float | None, n_T: int, t_fi
     return arr
 
 
-def _run_all(configs, hs, run, advance, workers) -> dict:
-    """Every (configuration, step) simulation, by index: in ``workers`` threads (the
-    compiled loop releases the GIL), longest runs first."""
-    import os
-
-    tasks = [(ci, j) for j in range(hs.size) for ci in range(len(configs))]
-    nw = min(2, os.cpu_count() or 1) if workers is None else int(workers)
-    if nw < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    out: dict = {}
-    if nw == 1:
-        for ci, j in tasks:
-            out[(ci, j)] = run(*configs[ci], float(hs[j]), (ci, j))
-            advance()
-        return out
-    from concurrent.futures import ThreadPoolExecutor, as_completed
-
-    with ThreadPoolExecutor(max_workers=nw) as ex:
-        futs = {ex.submit(run, *configs[ci], float(hs[j]), (ci, j)): (ci, j) for ci, j in tasks}
-        for fu in as_completed(futs):
-            out[futs[fu]] = fu.result()
-            advance()
-    return out
+def _cost(f: Any, r: str) -> float:
+    """Rough cost of a step in format ``f``, rounding ``r`` (to start the longest runs first):
+    the hardware shortcut (binary32/binary64, nearest) is cheap, 53-bit directed rounding dear."""
+    if r == "nearest" and f.name in ("binary32", "binary64"):
+        return 0.25
+    return 1.8 if f.params[0] == 53 else 1.0
 
 
 @with_progress
@@ -392,30 +376,50 @@ def wordlength_study(
 
     configs = [(m, f, r) for m in meths for f in fmts for r in rnds]
     total = len(configs) * hs.size + (2 if cl_fast else 0)
-    advance = progress("word-length study", total) if progress else (lambda: None)
-
-    ref_cache: dict[tuple[float, int], np.ndarray] = {}
-
-    def ref(T: float, N: int) -> np.ndarray:
-        key = (T, N)
-        if key not in ref_cache:
-            ref_cache[key] = step_states(A, B, amp, T, N)
-        return ref_cache[key]
+    advance = progress("word-length study", total) if progress else (lambda n=1: None)
+    Ns = [max(1, int(round(t_final / float(T)))) for T in hs]
+    claims = [] if cl_fast is None else [
+        ((get_integrator(c.method), get_format(c.format), c.rounding), c.T, (10**6, i))
+        for i, c in enumerate((cl_fast, cl_slow))]
+    # the exact references, each (T, N) once (shared by every configuration)
+    refs: dict[tuple[float, int], np.ndarray] = {}
+    for T, N in [*zip(map(float, hs), Ns), *((T, max(1, int(round(t_final / T)))) for _, T, _ in claims)]:
+        if (T, N) not in refs:
+            refs[(T, N)] = step_states(A, B, amp, T, N)
+    grid_ref = stacked_references([refs[(float(T), N)] for T, N in zip(hs, Ns)])
 
     def run(m, f, r, T: float, stream: Sequence[int]) -> np.ndarray:
+        """One run through simulate_linear (stochastic rounding: its streams are keyed by the run)."""
         N = max(1, int(round(t_final / T)))
         g = np.random.default_rng([seed, *stream]) if r == "stochastic" else None
         sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=g, startup=startup)
-        return error_measure(sim.x, ref(T, N), ranges)
+        return error_measure(sim.x, refs[(T, N)], ranges)
 
+    def batch(cfg, Ts, NN, ref, streams):
+        m, f, r = cfg
+        if r == "stochastic":
+            return np.array([run(m, f, r, float(T), st) for T, st in zip(Ts, streams)])
+        return configuration_errors(A, B, amp, m, f, r, startup, Ts, NN, ref[0], ref[1], ranges)
+
+    # one task per configuration (all its steps), and one per claim case
+    tasks = [(sum(Ns) * _cost(f, r), (lambda cfg=(m, f, r), ci=ci: batch(cfg, hs, Ns, grid_ref, [(ci, j) for j in range(hs.size)])))
+             for ci, (m, f, r) in enumerate(configs)]
+    for cfg, T, st in claims:
+        N = max(1, int(round(t_final / T)))
+        tasks.append((N * _cost(cfg[1], cfg[2]), (lambda cfg=cfg, T=T, N=N, st=st: batch(cfg, [T], [N], stacked_references(
+            [refs[(T, N)]]), [st]))))
+    results: dict[int, np.ndarray] = {}
+
+    def done(i: int, E: np.ndarray) -> None:
+        results[i] = E
+        advance(E.shape[0])
+
+    run_tasks(tasks, workers, done)
     curves: list[Curve] = []
     optima: list[Optimum] = []
     models: dict[tuple[str, str, str], ErrorModel] = {}
-    for T in hs:  # the references first (shared by the simulations)
-        ref(float(T), max(1, int(round(t_final / float(T)))))
-    errs = _run_all(configs, hs, run, advance, workers)
     for ci, (m, f, r) in enumerate(configs):
-        E = np.array([errs[(ci, j)] for j in range(hs.size)])
+        E = results[ci]
         tot = E.mean(axis=1)
         curves.append(Curve(m.name, f.name, r, hs.copy(), E, tot))
         model = error_model(m.order, w_c, u=f.unit_roundoff(r))
@@ -444,10 +448,7 @@ def wordlength_study(
         )
     claim_res = None
     if cl_fast is not None:
-        e_f = run(get_integrator(cl_fast.method), get_format(cl_fast.format), cl_fast.rounding, cl_fast.T, (10**6, 0))
-        advance()
-        e_s = run(get_integrator(cl_slow.method), get_format(cl_slow.format), cl_slow.rounding, cl_slow.T, (10**6, 1))
-        advance()
+        e_f, e_s = results[len(configs)][0], results[len(configs) + 1][0]
         with np.errstate(divide="ignore", invalid="ignore"):
             sr = np.where(e_f > 0, e_s / e_f, np.inf)
         tf_, ts_ = float(e_f.mean()), float(e_s.mean())
