@@ -48,6 +48,7 @@ __all__ = [
     "derive_siso_zpk",
     "response_error",
     "sos_eval",
+    "ss_poles",
     "substitution_zpk",
 ]
 
@@ -187,6 +188,18 @@ def _pair(z: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
         return None
 
 
+def ss_poles(A) -> np.ndarray:
+    """The eigenvalues of ``A`` with exact conjugate symmetry where they pair (as found)."""
+    poles = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
+    try:
+        from ._realization import pair_conjugates
+
+        poles = pair_conjugates(poles, "poles", tol=1e-7)
+    except ValueError:
+        pass
+    return np.asarray(poles, complex)
+
+
 def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     """Zeros, poles and gain of a SISO state space, checked against it.
 
@@ -194,15 +207,7 @@ def derive_siso_zpk(A, B, C, D, poles=None, given=None, domain: str = "z"):
     ``(zeros, poles, gain, DerivedCheck, (points, h, scale))``, the last the state
     space's values at the check points (for checking further forms at no cost).
     """
-    if poles is None:
-        poles = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
-        try:
-            from ._realization import pair_conjugates
-
-            poles = pair_conjugates(poles, "poles", tol=1e-7)
-        except ValueError:
-            pass
-    poles = np.asarray(poles, complex)
+    poles = ss_poles(A) if poles is None else np.asarray(poles, complex)
     pts_fn = check_points_z if domain == "z" else check_points_s
     pts = pts_fn(poles)
     h, s = ss_eval(A, B, C, D, pts)
@@ -482,6 +487,25 @@ def near_points(roots: np.ndarray, domain: str = "z", within: float = 0.05, most
     return 1j * _unique(x[x >= 0])
 
 
+def _trim_front(x: np.ndarray) -> np.ndarray:
+    """``np.trim_zeros(x, "f")`` of a 1-D array, without its overhead."""
+    nz = np.flatnonzero(x)
+    return x[nz[0]:] if len(nz) else x[:0]
+
+
+def _linear_root(q: np.ndarray) -> np.ndarray | None:
+    """``np.roots(q)`` of ``q = [a, b]`` (complex, ``a, b != 0``), bit for bit, without the
+    eigensolver: its companion matrix is ``[[-b / a]]``, whose eigenvalue LAPACK returns as
+    it is (in the range where it does not scale the matrix); else None (ask np.roots)."""
+    if len(q) != 2 or q[1] == 0:
+        return None
+    w = -q[1:] / q[0]
+    m = abs(w[0])
+    if not 1e-120 < m < 1e120:
+        return None
+    return w.real if w[0].imag == 0 else w
+
+
 def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
     """The exact zpk of ``H(s)`` under the substitution ``s = rho(z) / (T sigma(z))``.
 
@@ -492,8 +516,8 @@ def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
     the relative degree ``m`` of ``H`` adds ``m`` copies of the roots of ``sigma``. Returns
     ``(zeros, poles, gain)`` or None where a root maps to infinity.
     """
-    rho = np.trim_zeros(np.asarray(rho, float), "f")
-    sigma = np.trim_zeros(np.asarray(sigma, float), "f")
+    rho = _trim_front(np.asarray(rho, float))
+    sigma = _trim_front(np.asarray(sigma, float))
     K = len(rho) - 1
     if K < 1 or len(sigma) == 0 or len(sigma) - 1 > K:
         return None
@@ -513,8 +537,10 @@ def substitution_zpk(zeros, poles, gain, T: float, rho, sigma):
         lead = rho[0] - T * r * sig_k[0]
         if abs(lead) <= 1e-12 * max(1.0, abs(rho[0]), abs(T * r * sig_k[0])):
             return None
-        q = np.trim_zeros(rho_w - T * r * sig_w, "f")
-        w = np.roots(q) if len(q) > 1 else np.zeros(0, complex)
+        q = _trim_front(rho_w - T * r * sig_w)
+        w = _linear_root(q) if K == 1 else None
+        if w is None:
+            w = np.roots(q) if len(q) > 1 else np.zeros(0, complex)
         if len(w) != K:
             return None
         return 1.0 + T * w, lead

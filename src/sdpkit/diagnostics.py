@@ -222,6 +222,16 @@ def _assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     linear_sum_assignment``); small problems by vectorized enumeration (at most 5040
     pairings), so that a plain ``discretize`` does not import scipy.optimize (0.3-0.6 s)."""
     n, m = cost.shape
+    if 0 < n <= m:
+        # each row's nearest column, where they are distinct and every row's nearest is nearer
+        # than its second by more than the sums' rounding: the unique optimum (what the
+        # enumeration below finds), at once
+        j = np.argmin(cost, axis=1)
+        if len(np.unique(j)) == n:
+            srt = np.sort(cost, axis=1)
+            gap = float(np.min(srt[:, 1] - srt[:, 0])) if m > 1 else math.inf
+            if gap > 1e-12 * float(np.sum(srt[:, -1]) + np.sum(srt[:, 0])):
+                return np.arange(n), j
     if n <= m and math.perm(m, n) <= 5040:
         P = _perms(n, m)
         best = P[int(np.argmin(cost[np.arange(n), P].sum(axis=1)))]
@@ -238,7 +248,8 @@ def check_pole_mapping(system, model, method: str = "") -> list[Diagnostic]:
     poles (the parasitic roots of multistep methods) are not paired.
     """
     p = _eig(system)
-    zd = np.asarray(model.poles, dtype=complex)
+    # the poles without the zpk check (a model's derived forms are built on first use)
+    zd = np.asarray(model.state_poles if hasattr(model, "state_poles") else model.poles, dtype=complex)
     if p.size == 0 or zd.size == 0:
         return []
     with np.errstate(over="ignore", invalid="ignore"):

@@ -16,9 +16,10 @@ analytic signal evaluates the input where the method needs it.
 
 from __future__ import annotations
 
+import re
+import threading
 import warnings
 from collections.abc import Mapping
-from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -30,8 +31,9 @@ from ._derived import (
     derive_siso_zpk,
     response_error,
     sos_eval,
+    ss_poles,
 )
-from ._frozen import StateSpaceShape, freeze
+from ._frozen import StateSpaceShape
 from ._repr import notebook_repr
 from ._sections import zpk_sections
 from ._zeros import ss_eval, zpk_eval
@@ -52,9 +54,6 @@ SOS_TOL = 1e-9
 #: a pole with |z| <= 1 + STABILITY_TOL counts as not exponentially unstable
 STABILITY_TOL = 1e-9
 
-#: while set (by the registry's retry of an unreliable form), the warning that a derived
-#: form disagrees is collected here instead of issued (the retry issues it if it fails too)
-DEFERRED_WARNINGS: ContextVar[list[str] | None] = ContextVar("sdpkit_deferred_derived_warnings", default=None)
 
 
 @dataclass(frozen=True)
@@ -120,6 +119,26 @@ class DiscreteResponse:
 DiscreteResponse.t = _Times()  # type: ignore[assignment]
 
 
+def _ignored(filters: tuple, text: str) -> bool:
+    """Whether ``filters`` (a snapshot of :data:`warnings.filters`) ignore a UserWarning
+    saying ``text``: the first filter that matches by category and message decides (filters
+    tied to a module or a line are passed over: the warning comes later, from elsewhere)."""
+    for action, msg, cat, mod, lineno in filters:
+        if mod is None and not lineno and issubclass(UserWarning, cat) and (
+                msg is None or (re.match(msg, text, re.I) if isinstance(msg, str) else msg.match(text))):
+            return action == "ignore"
+    return False
+
+
+def _frozen_complex(v: Any) -> np.ndarray | None:
+    """A read-only complex copy of ``v`` (None stays None)."""
+    if v is None:
+        return None
+    a = np.array(v, dtype=complex)
+    a.setflags(write=False)
+    return a
+
+
 def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
     """Second-order sections of ``gain prod(z - zeros) / prod(z - poles)`` (no time advance).
 
@@ -127,6 +146,34 @@ def zpk_to_sos(zeros: np.ndarray, poles: np.ndarray, gain: float) -> np.ndarray:
     so that a model with fewer zeros than poles keeps its delays).
     """
     return zpk_sections(zeros, poles, gain)
+
+
+class _ZpkField:
+    """A zeros/poles/gain field of :class:`DiscreteModel`. The value given to the constructor
+    is a method's own form (tried first); reading the field gives the checked form, which
+    is derived from the state space the first time any derived form is asked for
+    (:meth:`DiscreteModel._derive`), not when the model is built."""
+
+    def __init__(self, index: int, name: str) -> None:
+        self.index, self.name = index, name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError(self.name)  # no class-level default (the dataclass's is None)
+        got = obj.__dict__.get("_zpk")
+        if got is None:
+            got = obj._derive()
+        return got[self.index]
+
+    def __set__(self, obj, value) -> None:
+        d = obj.__dict__
+        if "_given" in d:
+            raise AttributeError(f"cannot assign to field {self.name!r}")  # frozen like the others
+        d["_given_" + self.name] = value
+
+
+#: guards the creation of a model's own lock (the derivation itself runs under that lock)
+_LOCKS = threading.Lock()
 
 
 @notebook_repr
@@ -148,6 +195,8 @@ class DiscreteModel(StateSpaceShape):
         For methods that evaluate the input inside the step (RK), the offsets
         ``c in [0, 1]`` and their input matrices; empty for z-form methods.
     zeros, poles, gain : z-domain zeros, poles and gain (SISO), else None.
+        Given to the constructor, the method's own form; read, the form checked against
+        the state space (derived on first use, see :attr:`derived`).
     info : mapping
         Method-specific extras (e.g. the report's unnormalized Tustin listing).
     history : HistoryLayout or None
@@ -177,42 +226,78 @@ class DiscreteModel(StateSpaceShape):
                 raise ValueError(f"{k} must be a matrix")
             a.setflags(write=False)
             object.__setattr__(self, k, a)
+        d = self.__dict__
+        z, p, k = (d.pop("_given_" + n, None) for n in ("zeros", "poles", "gain"))
         if self.is_siso:
-            given = None
-            if self.zeros is not None and self.poles is not None and self.gain is not None:
-                given = (self.zeros, self.poles, self.gain)
-            z, p, k, chk, probe = derive_siso_zpk(self.A, self.B, self.C, self.D, given=given)
-            if not chk.reliable:
-                msg = (f"{self.method or 'model'} at T = {self.T:g}: the zeros-poles-gain {chk.describe()}; "
-                       "DC gain, frequency response and simulation use the state space")
-                deferred = DEFERRED_WARNINGS.get()
-                if deferred is None:
-                    warnings.warn(msg, UserWarning, stacklevel=3)
-                else:
-                    deferred.append(msg)
-            object.__setattr__(self, "_probe", probe)
-            self._adopt(z, p, k, chk)
-        elif self.poles is None:
-            object.__setattr__(self, "poles", np.linalg.eigvals(self.A))
-        freeze(self, ("zeros", "poles"), complex)
+            given = (z, p, k) if z is not None and p is not None and k is not None else None
+            # the state space's poles now (cheap; a non-finite A is refused here as before),
+            # the zeros-poles-gain and their check on first use (_derive)
+            eig = _frozen_complex(ss_poles(self.A))
+            d["_eig"] = eig
+            d["_given"] = given
+            d["_poles0"] = eig if given is None else _frozen_complex(p)
+            d["_filters"] = tuple(warnings.filters)  # a warning silenced here stays silent at first use
+        else:  # MIMO: no zpk to derive; the poles are the eigenvalues of A unless given
+            d["_given"] = (z, p, k)
+            d["_poles0"] = None
+            d["_zpk"] = (_frozen_complex(z), _frozen_complex(np.linalg.eigvals(self.A) if p is None else p), k)
         object.__setattr__(self, "options", dict(self.options))
         object.__setattr__(self, "info", dict(self.info))
 
-    def _adopt(self, zeros, poles, gain, check: DerivedCheck) -> None:
-        """Set the derived zpk (at construction, or by a retry before the model is handed out)."""
-        object.__setattr__(self, "zeros", zeros)
-        object.__setattr__(self, "poles", poles)
-        object.__setattr__(self, "gain", gain)
-        object.__setattr__(self, "_check", check)
-        self.__dict__.pop("sos", None)
-        self.__dict__.pop("sos_check", None)
-        freeze(self, ("zeros", "poles"), complex)
+    def _derive(self) -> tuple:
+        """Derive and check the zeros-poles-gain (SISO: :func:`sdpkit._derived.derive_siso_zpk`,
+        then the registry's retry where it disagrees), once, on first use; where no route
+        agrees a warning says so, here. Returns ``(zeros, poles, gain)``."""
+        d = self.__dict__
+        lock = d.get("_lock")
+        if lock is None:
+            with _LOCKS:
+                lock = d.setdefault("_lock", threading.RLock())
+        with lock:
+            if "_zpk" in d:
+                return d["_zpk"]
+            z, p, k, chk, probe = derive_siso_zpk(self.A, self.B, self.C, self.D, poles=d["_eig"], given=d["_given"])
+            if not chk.reliable:
+                retry = d.get("_retry")
+                got = retry(self, probe) if retry is not None else None
+                if got is not None:
+                    z, p, k, chk = got
+                else:
+                    msg = (f"{self.method or 'model'} at T = {self.T:g}: the zeros-poles-gain {chk.describe()}; "
+                           "DC gain, frequency response and simulation use the state space")
+                    if not _ignored(d.get("_filters", ()), msg):
+                        warnings.warn(msg, UserWarning, stacklevel=3)
+            d["_probe_data"] = probe
+            d["_check"] = chk
+            d["_zpk"] = (_frozen_complex(z), _frozen_complex(p), k)  # last: the mark that all is set
+            return d["_zpk"]
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_lock", None)  # a fresh one where needed (locks do not pickle)
+        state.pop("_filters", None)  # (elsewhere the filters there decide)
+        return state
+
+    @property
+    def _probe(self) -> tuple:
+        """The state space at the check points ``(points, h, scale)`` (set with the check)."""
+        self._derive()
+        return self.__dict__["_probe_data"]
 
     # ---- shape (order, n_inputs, n_outputs, is_siso: StateSpaceShape) and stability --
 
     @property
+    def state_poles(self) -> np.ndarray:
+        """The poles without the zpk check: the method's own where it gives them, else the
+        eigenvalues of ``A`` (the poles the checked form starts from, and equal to
+        :attr:`poles` unless a route of the check replaced them). Cheap: what
+        :attr:`spectral_radius`, :attr:`stable` and a sweep use."""
+        p = self.__dict__["_poles0"]
+        return np.asarray(self.poles) if p is None else p
+
+    @cached_property
     def spectral_radius(self) -> float:
-        return float(np.max(np.abs(np.asarray(self.poles)), initial=0.0))
+        return float(np.max(np.abs(np.asarray(self.state_poles)), initial=0.0))
 
     @property
     def stable(self) -> bool:
@@ -224,11 +309,16 @@ class DiscreteModel(StateSpaceShape):
     def derived(self) -> DerivedCheck | None:
         """How well the zeros-poles-gain reproduce the state space (SISO), else None.
 
-        Checked when the model is built (see :mod:`sdpkit._derived`); when
-        ``derived.reliable`` is False a warning said so, and the DC gain, the frequency
-        response and every simulation use the state space only.
+        Checked when a derived form is first used (zeros, poles, gain, the polynomial and
+        section views, the frequency response, a long simulation or this attribute; see
+        :mod:`sdpkit._derived`); when ``derived.reliable`` is False a warning said so
+        then, and the DC gain, the frequency response and every simulation use the state
+        space only.
         """
-        return getattr(self, "_check", None)
+        if not self.is_siso:
+            return None
+        self._derive()
+        return self.__dict__["_check"]
 
     @cached_property
     def sos_check(self) -> DerivedCheck | None:
@@ -239,7 +329,7 @@ class DiscreteModel(StateSpaceShape):
         chk = self.derived
         if chk is None or self.zeros is None or self.gain is None:
             return None
-        pts, h, s = self._probe  # type: ignore[attr-defined]  # set with the check, in __post_init__
+        pts, h, s = self._probe
         e, tol = response_error(sos_eval(self.sos, pts), h, s)
         tol = min(tol, SOS_TOL)
         return DerivedCheck(e, tol, bool(chk.reliable and e <= tol), "sos", len(pts), chk.deflated)
@@ -400,3 +490,9 @@ class DiscreteModel(StateSpaceShape):
 
     def __repr__(self) -> str:
         return f"<DiscreteModel {self.method} T={self.T:g} order={self.order} stable={self.stable}>"
+
+
+# after the dataclass is made (the fields keep their defaults): the zpk fields read lazily
+DiscreteModel.zeros = _ZpkField(0, "zeros")  # type: ignore[assignment]
+DiscreteModel.poles = _ZpkField(1, "poles")  # type: ignore[assignment]
+DiscreteModel.gain = _ZpkField(2, "gain")  # type: ignore[assignment]

@@ -176,6 +176,7 @@ def test_tustin_rounding_and_thiran():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         th = sd.discretize(G, T, "tustin", thiran_order=2)
+        th.derived  # (its zpk is derived and checked on first use)
     num, den = thiran(3.7 - 2, 2)
     filt = np.polyval(num, z) / np.polyval(den, z) * z**-2
     np.testing.assert_allclose(th.freqresp(w), free.freqresp(w) * filt, rtol=1e-12)

@@ -28,6 +28,7 @@ def _build(G, T, name):
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         m = sd.discretize(G, T, name, **OPTS.get(name, {}))
+        m.derived  # the zpk is derived and checked on first use: its warning comes here
     flagged = [w for w in rec if "DISAGREES with the state space" in str(w.message)]
     return m, flagged
 
@@ -302,7 +303,7 @@ def test_pole_at_a_check_point_is_not_a_disagreement(method):
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         m = sd.discretize(G, T, method)
-    assert m.derived.reliable
+        assert m.derived.reliable  # (derived on first use: any warning would come here)
     w = np.array([0.05, 0.3, 1.0, 2.5]) / T
     z = np.exp(1j * w * T)
     h_ss, _ = ss_eval(m.A, m.B, m.C, m.D, z)

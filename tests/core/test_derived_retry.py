@@ -96,7 +96,7 @@ def test_staircase_on_a_minus_i_for_poles_clustered_at_one():
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         m = sd.discretize(G, T, "rk2")
-    assert m.derived.reliable and m.derived.route.startswith("staircase")
+        assert m.derived.reliable and m.derived.route.startswith("staircase")
     # the A - I variant on its own (since the gain is fitted in the check's measure, the
     # plain staircase agrees here too, and is tried first)
     pts, h, s = m._probe
@@ -156,7 +156,7 @@ def test_modal_retry_rescues_a_predictor_corrector_model(index, name):
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         m = sd.discretize(G, T, name)
-    assert m.derived.reliable
+        assert m.derived.reliable  # (derived on first use: any warning would come here)
     meth = get_method(name)
     got = _modal_retry(meth, G, T, meth.resolve_options(T, {}), m)
     assert got is not None and got[3].reliable and got[3].route.startswith("modal retry")
