@@ -19,3 +19,36 @@ def test_pole_pairing_matches_scipy_assignment():
         assert np.array_equal(r1, r2)
         assert abs(cost[r1, c1].sum() - cost[r2, c2].sum()) <= 1e-12 * max(1.0, cost[r2, c2].sum())
         assert len(set(c1.tolist())) == n
+
+
+def test_pole_pairing_shortcut_is_the_enumerations_answer():
+    """Where each row's nearest column is distinct and nearer than its second by more than the
+    sums' rounding, _assignment answers with those columns at once: the same pairing the full
+    enumeration picks (its first minimum), on seeded costs with ties, repeated rows, zeros and
+    the 1e300 stand-in for non-finite distances (the shortcut is then not taken)."""
+    from sdpkit.diagnostics import _perms
+
+    rng = np.random.default_rng(77)
+    taken = 0
+    for i in range(3000):
+        n = int(rng.integers(1, 8))
+        m = int(rng.integers(n, 9))
+        if len(_perms(n, m)) > 5040:
+            continue
+        cost = rng.random((n, m)) * 10.0 ** rng.uniform(-8, 3)
+        kind = i % 5
+        if kind == 1:
+            cost = np.round(cost / cost.max(), 1)  # ties
+        elif kind == 2 and n > 1:
+            cost[1] = cost[0]  # two plant poles at the same place
+        elif kind == 3:
+            cost[rng.random((n, m)) < 0.2] = 1e300
+        elif kind == 4:
+            cost[:, rng.integers(0, m)] = 0.0
+        P = _perms(n, m)
+        best = P[int(np.argmin(cost[np.arange(n), P].sum(axis=1)))]
+        r1, c1 = _assignment(cost)
+        assert np.array_equal(r1, np.arange(n)) and np.array_equal(c1, best), (i, cost)
+        j = np.argmin(cost, axis=1)
+        taken += len(np.unique(j)) == n and np.array_equal(j, best)
+    assert taken > 500
