@@ -227,7 +227,7 @@ def _assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # than its second by more than the sums' rounding: the unique optimum (what the
         # enumeration below finds), at once
         j = np.argmin(cost, axis=1)
-        if len(np.unique(j)) == n:
+        if len(set(j.tolist())) == n:  # (not np.unique: its first call imports numpy.ma)
             srt = np.sort(cost, axis=1)
             gap = float(np.min(srt[:, 1] - srt[:, 0])) if m > 1 else math.inf
             if gap > 1e-12 * float(np.sum(srt[:, -1]) + np.sum(srt[:, 0])):
