@@ -13,7 +13,7 @@ import types as _types
 
 #: public name -> the module that defines it; imported on first use (PEP 562), so
 #: ``import sdpkit`` loads no scipy, numba or designer module until something needs it.
-#: A new public name goes here and in ``__all__`` (tests/core/test_layering.py checks both).
+#: A new public name goes here (``__all__`` is built from it; tests/core/test_layering.py imports each).
 _EXPORTS = {
     **dict.fromkeys(("BudgetEntry", "Recommendation", "parse_budget"), "budget"),
     **dict.fromkeys(("AliasingWarning", "HorizonWarning", "PeriodWarning", "PoleMappingWarning", "SdpkitWarning",
@@ -36,59 +36,7 @@ _EXPORTS = {
     "Progress": "_progress",
 }
 
-__all__ = [
-    "LTISystem",
-    "tf",
-    "zpk",
-    "ss",
-    "as_system",
-    "discretize",
-    "d2c",
-    "d2d",
-    "with_delay",
-    "methods",
-    "get_method",
-    "Method",
-    "DiscreteModel",
-    "DiscreteResponse",
-    "SimState",
-    "Stepper",
-    "BatchResponse",
-    "simulate_batch",
-    "reference",
-    "time_grid",
-    "Response",
-    "Signal",
-    "step",
-    "ramp",
-    "sine",
-    "polynomial",
-    "sampled",
-    "from_csv",
-    "signal_from_spec",
-    "error_index",
-    "error_indices",
-    "INDICES",
-    "sweep",
-    "SweepResult",
-    "SweepRecord",
-    "step_info",
-    "StepInfo",
-    "frequency_errors",
-    "ClosedLoop",
-    "Controller",
-    "Recommendation",
-    "BudgetEntry",
-    "parse_budget",
-    "SdpkitWarning",
-    "AliasingWarning",
-    "PeriodWarning",
-    "HorizonWarning",
-    "PoleMappingWarning",
-    "StabilityWarning",
-    "Table",
-    "Progress",
-]
+__all__ = list(_EXPORTS)
 
 
 def __getattr__(name: str):

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import importlib
 import types
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["lazy_module"]
+__all__ = ["lazy_module", "sla"]
 
 
 class _LazyModule(types.ModuleType):
@@ -40,3 +40,11 @@ class _LazyModule(types.ModuleType):
 def lazy_module(name: str) -> Any:
     """A stand-in for the module ``name`` that imports it on the first attribute read."""
     return _LazyModule(name)
+
+
+# scipy.linalg, the one every core module needs at call time: one stand-in for all of them
+# (``from ._lazy import sla``)
+if TYPE_CHECKING:
+    import scipy.linalg as sla
+else:
+    sla = lazy_module("scipy.linalg")

@@ -20,16 +20,9 @@ infinite zeros deflated. Nothing here forms a polynomial.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from ._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
+from ._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 
 __all__ = ["fit_gain", "pencil_zeros", "refine_zeros", "ss_eval", "staircase", "zpk_eval"]
 

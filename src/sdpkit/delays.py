@@ -47,16 +47,11 @@ import dataclasses
 import math
 import warnings
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from ._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
+from ._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 
 __all__ = ["DELAY_EXACT_METHODS", "add_frame_delay", "delay_free", "discretize_delayed", "frame_delay_phase", "has_delay",
            "reference_delayed", "thiran", "with_delay"]

@@ -28,17 +28,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from ._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
-
+from ._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 from ._repr import notebook_repr
 from .model import DiscreteModel
 from .signals import Signal

@@ -25,17 +25,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from ._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
-
+from ._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 from ._repr import notebook_repr
 from ._validate import check_period
 from .signals import Sampled, Signal

@@ -18,17 +18,11 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from ._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
-
+from ._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 from ._validate import real_number
 
 __all__ = [

@@ -9,6 +9,7 @@
   which the least-squares reading of Sage (`sage-ls`) is the special case.
 """
 
+from . import td as _td_module
 from .cascade import Cascade, CascadeGrid, steady_state_target
 from .fo import (
     FOOptions,
@@ -22,19 +23,7 @@ from .fo import (
     frequency_grid,
 )
 from .optimizers import OPTIMIZERS, OptimizeResult, minimize
-from .td import (
-    LinearProblem,
-    Ranking,
-    TDDesign,
-    TDResult,
-    Zone,
-    evaluate_model,
-    linear_problem,
-    ranking,
-    td,
-    td_model,
-    zone,
-)
+from .td import *  # noqa: F403 - the names of td.__all__ (added to __all__ below)
 
 __all__ = [
     "fo",
@@ -52,15 +41,5 @@ __all__ = [
     "minimize",
     "OptimizeResult",
     "OPTIMIZERS",
-    "td",
-    "td_model",
-    "TDResult",
-    "TDDesign",
-    "evaluate_model",
-    "ranking",
-    "Ranking",
-    "zone",
-    "Zone",
-    "linear_problem",
-    "LinearProblem",
 ]
+__all__ += _td_module.__all__

@@ -19,18 +19,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    import scipy.linalg as sla
-else:
-    from .._lazy import lazy_module
-
-    sla = lazy_module("scipy.linalg")  # imported on first use (about 0.4 s)
-
 from .._derived import substitution_zpk
+from .._lazy import sla  # scipy.linalg, imported on first use (about 0.4 s)
 from .._linalg import lu_factor, lu_solve
 from ..model import DiscreteModel
 from ..systems import LTISystem, zpk_to_ss

@@ -15,6 +15,7 @@
 See ``docs/nonlinear.md``.
 """
 
+from . import _inputs
 from ._arso import (
     ARSO,
     ARSOHistory,
@@ -32,16 +33,7 @@ from ._cmaes import (
     evaluations_to_reach,
 )
 from ._expr import ModelFileError
-from ._inputs import (
-    Constant,
-    Maneuver,
-    Piecewise,
-    Ramp,
-    Schedule,
-    Step,
-    Sum,
-    schedule_from_csv,
-)
+from ._inputs import *  # noqa: F403 - the schedules of _inputs.__all__ (added to __all__ below)
 from ._integrators import (
     INTEGRATORS,
     START_MODES,
@@ -78,15 +70,6 @@ __all__ = [
     "load_model",
     "model_from_toml",
     "model_from_function",
-    # inputs
-    "Schedule",
-    "Constant",
-    "Step",
-    "Ramp",
-    "Piecewise",
-    "Sum",
-    "Maneuver",
-    "schedule_from_csv",
     # integrators
     "INTEGRATORS",
     "START_MODES",
@@ -135,3 +118,4 @@ __all__ = [
     "plot_arso_history",
     "plot_study",
 ]
+__all__ += _inputs.__all__  # inputs

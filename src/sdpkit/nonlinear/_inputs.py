@@ -34,7 +34,6 @@ __all__ = [
     "Sum",
     "Maneuver",
     "schedule_from_csv",
-    "frame_count",
 ]
 
 

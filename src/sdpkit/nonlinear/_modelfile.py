@@ -12,17 +12,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from . import _inputs as sched
 from ._expr import _NAME_RE, _RESERVED, ModelFileError, _Locator, _parse_expr, _Where
-from ._inputs import (
-    Constant,
-    Maneuver,
-    Piecewise,
-    Ramp,
-    Schedule,
-    Step,
-    Sum,
-    schedule_from_csv,
-)
 from ._model import NonlinearModel, TrimResult
 
 # --------------------------------------------------------------------------- file models
@@ -451,9 +442,9 @@ _SCHED_KINDS = {
 }
 
 
-def _schedule(spec, where, table, key, base_dir) -> Schedule:
+def _schedule(spec, where, table, key, base_dir) -> sched.Schedule:
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
-        return Constant(_number(spec, where, table, key))
+        return sched.Constant(_number(spec, where, table, key))
     if not isinstance(spec, dict):
         raise where.err(table, key, f"a schedule is a number or a table with 'kind' ({sorted(_SCHED_KINDS)}), got {spec!r}")
     kind = spec.get("kind")
@@ -464,12 +455,12 @@ def _schedule(spec, where, table, key, base_dir) -> Schedule:
         raise where.err(table, key, f"unknown keys {sorted(extra)} for a {kind!r} schedule; valid: {sorted(_SCHED_KINDS[kind])}")
     try:
         if kind == "constant":
-            return Constant(_number(spec.get("value", 0.0), where, table, key))
+            return sched.Constant(_number(spec.get("value", 0.0), where, table, key))
         if kind == "step":
-            return Step(_number(spec.get("time", 0.0), where, table, key), _number(spec.get("amplitude", 1.0), where, table, key))
+            return sched.Step(_number(spec.get("time", 0.0), where, table, key), _number(spec.get("amplitude", 1.0), where, table, key))
         if kind == "ramp":
             end = spec.get("end")
-            return Ramp(_number(spec.get("start", 0.0), where, table, key), _number(spec.get("slope", 1.0), where, table, key),
+            return sched.Ramp(_number(spec.get("start", 0.0), where, table, key), _number(spec.get("slope", 1.0), where, table, key),
                         None if end is None else _number(end, where, table, key))
         if kind == "piecewise":
             for k in ("times", "values"):
@@ -477,25 +468,25 @@ def _schedule(spec, where, table, key, base_dir) -> Schedule:
                     raise where.err(table, key, f"a piecewise schedule needs a list '{k}'")
                 for v in spec[k]:
                     _number(v, where, table, key)
-            return Piecewise(tuple(spec["times"]), tuple(spec["values"]), spec.get("interpolation", "linear"))
+            return sched.Piecewise(tuple(spec["times"]), tuple(spec["values"]), spec.get("interpolation", "linear"))
         if kind == "csv":
             if "file" not in spec or not isinstance(spec["file"], str):
                 raise where.err(table, key, "a csv schedule needs 'file' (a path, relative to the model file)")
             p = Path(spec["file"])
             if not p.is_absolute() and base_dir is not None:
                 p = Path(base_dir) / p
-            return schedule_from_csv(p, spec.get("value_column", 1), spec.get("time_column", 0), spec.get("interpolation", "linear"))
+            return sched.schedule_from_csv(p, spec.get("value_column", 1), spec.get("time_column", 0), spec.get("interpolation", "linear"))
         terms = spec.get("terms")
         if not isinstance(terms, list) or not terms:
             raise where.err(table, key, "a sum schedule needs a non-empty list 'terms'")
-        return Sum(tuple(_schedule(t, where, table, key, base_dir) for t in terms))
+        return sched.Sum(tuple(_schedule(t, where, table, key, base_dir) for t in terms))
     except ModelFileError:
         raise
     except ValueError as exc:
         raise where.err(table, key, str(exc)) from None
 
 
-def _maneuvers(tab, where, inputs, base_dir) -> dict[str, Maneuver]:
+def _maneuvers(tab, where, inputs, base_dir) -> dict[str, sched.Maneuver]:
     if not isinstance(tab, dict):
         raise where.err("maneuvers", None, "expected [maneuvers.NAME] tables")
     out = {}
@@ -524,5 +515,5 @@ def _maneuvers(tab, where, inputs, base_dir) -> dict[str, Maneuver]:
                 raise where.err(f"{t}.inputs", iname, f"{iname!r} is not an input; inputs: {inputs}")
             scheds[iname] = _schedule(s, where, f"{t}.inputs", iname, base_dir)
         absolute = () if rel else tuple(scheds)
-        out[mname] = Maneuver(mname, tf, scheds, absolute, str(spec.get("description", "")))
+        out[mname] = sched.Maneuver(mname, tf, scheds, absolute, str(spec.get("description", "")))
     return out

@@ -17,6 +17,7 @@
 See docs/precision.md for the definitions, the operation order and what is exact.
 """
 
+from . import _formats
 from ._errormodel import (
     ErrorModel,
     characteristic_frequency,
@@ -28,7 +29,7 @@ from ._errormodel import (
     truncation_error,
 )
 from ._fixed import FixedFormat, FixedResult, Q
-from ._formats import Format, custom_format, formats, get_format, roundings
+from ._formats import *  # noqa: F403 - the names of _formats.__all__ (added to __all__ below)
 from ._ops import EmulatedOps, NativeOps32, NativeOps64, emulated_ops, native_ops
 from ._simulate import (
     Integrator,
@@ -53,11 +54,6 @@ from ._study import (
 )
 
 __all__ = [
-    "Format",
-    "formats",
-    "get_format",
-    "custom_format",
-    "roundings",
     "FixedFormat",
     "FixedResult",
     "Q",
@@ -92,3 +88,4 @@ __all__ = [
     "ClaimResult",
     "DEFAULT_CLAIM",
 ]
+__all__ += _formats.__all__

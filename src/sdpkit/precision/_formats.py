@@ -31,8 +31,6 @@ __all__ = [
     "get_format",
     "custom_format",
     "roundings",
-    "rounding_code",
-    "as_generator",
 ]
 
 #: rounding mode name -> kernel code
