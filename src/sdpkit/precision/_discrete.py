@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.core import types as nt
+from numba.extending import overload
 
 from . import _kernels as K
 from ._fixed import FixedFormat
@@ -216,55 +218,6 @@ def fixed_word(fmt: Any) -> FixedFormat:
 
 # ----------------------------------------------------------------- kernels
 
-@njit(cache=True, error_model="numpy")
-def _run_double(target, start, coef, src, unit, nu, ny, ybase, x0, U, Y):  # pragma: no cover
-    nv = ybase + ny
-    v = np.zeros(nv)
-    for i in range(x0.size):
-        v[nu + i] = x0[i]
-    for k in range(U.shape[0]):
-        for l in range(nu):
-            v[l] = U[k, l]
-        for s in range(target.size):
-            lo = start[s]
-            hi = start[s + 1]
-            acc = 0.0
-            for t in range(lo, hi):
-                term = v[src[t]] if unit[t] else coef[t] * v[src[t]]
-                acc = term if t == lo else acc + term
-            v[target[s]] = acc
-        for i in range(ny):
-            Y[k, i] = v[ybase + i]
-
-
-@njit(cache=True, error_model="numpy")
-def _run_float(target, start, coef, src, unit, nu, ny, ybase, x0, U, Y, fp):  # pragma: no cover
-    t_, emin, emax, sub, sat = fp
-    nv = ybase + ny
-    v = np.zeros(nv)
-    for i in range(x0.size):
-        v[nu + i] = x0[i]
-    for k in range(U.shape[0]):
-        for l in range(nu):
-            v[l] = U[k, l]
-        for s in range(target.size):
-            lo = start[s]
-            hi = start[s + 1]
-            acc = 0.0
-            for t in range(lo, hi):
-                if unit[t]:
-                    term = v[src[t]]
-                else:
-                    term = K.mul_scalar(coef[t], v[src[t]], t_, emin, emax, sub, sat, 0, 0)
-                if t == lo:
-                    acc = term
-                else:
-                    acc = K.add_scalar(acc, term, t_, emin, emax, sub, sat, 0, 0)
-            v[target[s]] = acc
-        for i in range(ny):
-            Y[k, i] = v[ybase + i]
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def _fit(q, kmin, kmax, wrap, counts):  # pragma: no cover
     if q > kmax or q < kmin:
@@ -293,10 +246,62 @@ def _fx_mul(a, b, n, kmin, kmax, wrap, counts):  # pragma: no cover
     return _fit(q, kmin, kmax, wrap, counts)
 
 
+# The arithmetic of a run is chosen at compile time by the type of ``ar``: None for
+# double, a Format's ``params`` tuple (t, emin, emax, sub, sat) for a floating-point
+# format, ``(n, kmin, kmax, wrap, counts)`` for fixed point. One program interpreter
+# (:func:`_run`) over the three: the same terms in the same order in every arithmetic.
+
+def _mul(ar, a, b):  # pragma: no cover - compiled only, through the overload below
+    raise NotImplementedError
+
+
+def _add(ar, a, b):  # pragma: no cover - compiled only, through the overload below
+    raise NotImplementedError
+
+
+def _zero(ar):  # pragma: no cover - compiled only, through the overload below
+    raise NotImplementedError
+
+
+def _is_double(ar) -> bool:
+    return isinstance(ar, nt.NoneType)
+
+
+def _is_format(ar) -> bool:
+    return isinstance(ar, nt.UniTuple)
+
+
+@overload(_mul)
+def _mul_in(ar, a, b):
+    if _is_double(ar):
+        return lambda ar, a, b: a * b
+    if _is_format(ar):
+        return lambda ar, a, b: K.mul_scalar(a, b, ar[0], ar[1], ar[2], ar[3], ar[4], 0, 0)
+    return lambda ar, a, b: _fx_mul(a, b, ar[0], ar[1], ar[2], ar[3], ar[4])
+
+
+@overload(_add)
+def _add_in(ar, a, b):
+    if _is_double(ar):
+        return lambda ar, a, b: a + b
+    if _is_format(ar):
+        return lambda ar, a, b: K.add_scalar(a, b, ar[0], ar[1], ar[2], ar[3], ar[4], 0, 0)
+    return lambda ar, a, b: _fit(a + b, ar[1], ar[2], ar[3], ar[4])
+
+
+@overload(_zero)
+def _zero_in(ar):
+    if _is_double(ar) or _is_format(ar):
+        return lambda ar: 0.0
+    return lambda ar: np.int64(0)
+
+
 @njit(cache=True, error_model="numpy")
-def _run_fixed(target, start, coef, src, unit, nu, ny, ybase, x0, U, Y, n, kmin, kmax, wrap, counts):  # pragma: no cover
+def _run(target, start, coef, src, unit, nu, ny, ybase, x0, U, Y, ar):  # pragma: no cover
+    """Execute the program on every input row ``U[k]`` from the state ``x0``, outputs into ``Y``
+    (``x0``, ``U``, ``Y`` and ``coef`` of the arithmetic's storage type: float64 or int64)."""
     nv = ybase + ny
-    v = np.zeros(nv, dtype=np.int64)
+    v = np.zeros(nv, dtype=Y.dtype)
     for i in range(x0.size):
         v[nu + i] = x0[i]
     for k in range(U.shape[0]):
@@ -305,16 +310,10 @@ def _run_fixed(target, start, coef, src, unit, nu, ny, ybase, x0, U, Y, n, kmin,
         for s in range(target.size):
             lo = start[s]
             hi = start[s + 1]
-            acc = np.int64(0)
+            acc = _zero(ar)
             for t in range(lo, hi):
-                if unit[t]:
-                    term = v[src[t]]
-                else:
-                    term = _fx_mul(coef[t], v[src[t]], n, kmin, kmax, wrap, counts)
-                if t == lo:
-                    acc = term
-                else:
-                    acc = _fit(acc + term, kmin, kmax, wrap, counts)
+                term = v[src[t]] if unit[t] else _mul(ar, coef[t], v[src[t]])
+                acc = term if t == lo else _add(ar, acc, term)
             v[target[s]] = acc
         for i in range(ny):
             Y[k, i] = v[ybase + i]
@@ -404,13 +403,13 @@ def simulate_discrete(program: Any, u: Any, arith: Any = "float", *, form: str =
     args = (prog.target, prog.start)
     if kind == "double":
         Y = np.empty((N, prog.ny))
-        _run_double(*args, prog.coef, prog.src, prog.unit, prog.nu, prog.ny, ybase, x, np.ascontiguousarray(U), Y)
+        _run(*args, prog.coef, prog.src, prog.unit, prog.nu, prog.ny, ybase, x, np.ascontiguousarray(U), Y, None)
         return DiscreteSimulation(Y, "double", prog.form)
     if kind == "float":
         Y = np.empty((N, prog.ny))
         c = fmt.round(prog.coef)
-        _run_float(*args, c, prog.src, prog.unit, prog.nu, prog.ny, ybase, fmt.round(x),
-                   np.ascontiguousarray(fmt.round(U)), Y, fmt.params)
+        _run(*args, c, prog.src, prog.unit, prog.nu, prog.ny, ybase, fmt.round(x),
+             np.ascontiguousarray(fmt.round(U)), Y, fmt.params)
         return DiscreteSimulation(Y, fmt.name, prog.form)
     cq = quantize_coefficients(prog, fmt)
     uq = fmt.quantize(U)
@@ -419,8 +418,8 @@ def simulate_discrete(program: Any, u: Any, arith: Any = "float", *, form: str =
     kmax = (1 << (fmt.m + fmt.n)) - 1
     Y = np.empty((N, prog.ny), dtype=np.int64)
     counts = np.zeros(4, dtype=np.int64)
-    _run_fixed(*args, cq, prog.src, prog.unit, prog.nu, prog.ny, ybase, kx, ku, Y, fmt.n, -kmax - 1, kmax,
-               fmt.overflow == "wrap", counts)
+    _run(*args, cq, prog.src, prog.unit, prog.nu, prog.ny, ybase, kx, ku, Y,
+         (fmt.n, -kmax - 1, kmax, fmt.overflow == "wrap", counts))
     return DiscreteSimulation(
         np.ldexp(Y.astype(float), -fmt.n), fmt.name, prog.form, raw=Y, counts=_counts(counts),
         input_counts={"n_inexact": uq.n_inexact, "n_underflow": uq.n_underflow,
