@@ -50,24 +50,12 @@ _SPLIT = 134217729.0  # 2**27 + 1, Dekker's splitter for 53-bit doubles
 def bitlen(n):
     """Number of bits of a non-negative int64 (0 for 0)."""
     b = 0
-    if n >> 32:
-        n >>= 32
-        b += 32
-    if n >> 16:
-        n >>= 16
-        b += 16
-    if n >> 8:
-        n >>= 8
-        b += 8
-    if n >> 4:
-        n >>= 4
-        b += 4
-    if n >> 2:
-        n >>= 2
-        b += 2
-    if n >> 1:
-        n >>= 1
-        b += 1
+    s = 32
+    while s:  # binary search over the shifts 32, 16, ..., 1 (unrolled by the compiler)
+        if n >> s:
+            n >>= s
+            b += s
+        s >>= 1
     return b + n
 
 
