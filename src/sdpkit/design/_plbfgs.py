@@ -351,6 +351,14 @@ def _python_core():
     return types.FunctionType(_core_src.__code__, env, "_core")
 
 
+def python_search(trial):
+    """The line search uncompiled, ``trial(data, x, g, d, lo, hi, a, xt, gt) -> (f, slope,
+    change)`` in place of the projected trial (``optimizers.wolfe_line_search``)."""
+    env = dict(globals())
+    env["_TRIAL"] = trial
+    return types.FunctionType(_wolfe_src.__code__, env, "_wolfe")
+
+
 def plbfgs(fun, x0, lo, hi, *, fo_data=None, m: int = 20, max_iter: int = 500, gtol: float = 1e-9, ftol: float = 1e-13,
            max_ls: int = 30, eps_act: float = 1e-8):
     """Run the projected L-BFGS; returns ``(x, f, nit, nfev, status, history)``.

@@ -7,7 +7,8 @@ box bounds, and returns an :class:`OptimizeResult` with the iteration history. M
   a quasi-Newton method whose inverse-Hessian estimate is updated by
   ``H += s s'/(s'y) - H y y' H/(y' H y)``, here with a line search satisfying the strong
   Wolfe conditions (Nocedal and Wright, Numerical Optimization, 2nd ed., algorithms
-  3.5 and 3.6, cubic interpolation), the initial matrix scaled by ``s'y/y'y`` after the
+  3.5 and 3.6; the one line search of the package, :mod:`._plbfgs`'s, with safeguarded
+  quadratic interpolation), the initial matrix scaled by ``s'y/y'y`` after the
   first step (Shanno and Phua), and a restart along the steepest descent when the
   direction stops being a descent direction. Box bounds are handled by Box's
   transformation ``x = c + h sin(u)`` (M. J. Box, 1966), which makes the problem
@@ -117,113 +118,35 @@ class _BoxTransform:
         return np.clip(x, self.lo, self.hi), dx
 
 
-def _cubicmin(a, fa, fpa, b, fb, c, fc):
-    """Minimizer of the cubic through (a, fa, fpa), (b, fb), (c, fc), or None."""
-    with np.errstate(all="ignore"):
-        C = fpa
-        db, dc = b - a, c - a
-        denom = (db * dc) ** 2 * (db - dc)
-        if denom == 0:
-            return None
-        d1 = np.array([[dc**2, -(db**2)], [-(dc**3), db**3]])
-        A, B = d1 @ np.array([fb - fa - C * db, fc - fa - C * dc]) / denom
-        if A == 0:
-            return None
-        radical = B * B - 3 * A * C
-        if radical < 0:
-            return None
-        xmin = a + (-B + math.sqrt(radical)) / (3 * A)
-    return xmin if np.isfinite(xmin) else None
-
-
-def _quadmin(a, fa, fpa, b, fb):
-    with np.errstate(all="ignore"):
-        D, C = fa, fpa
-        db = b - a
-        B = (fb - D - C * db) / (db * db)
-        if not B > 0:
-            return None
-        xmin = a - C / (2.0 * B)
-    return xmin if np.isfinite(xmin) else None
-
-
 def wolfe_line_search(phi: Callable[[float], tuple[float, float, Any]], f0: float, d0: float,
                       alpha1: float = 1.0, c1: float = 1e-4, c2: float = 0.9,
-                      alpha_max: float = 1e10, max_iter: int = 20):
+                      alpha_max: float = 1e10, max_iter: int = 30):
     """A step ``alpha`` satisfying the strong Wolfe conditions along a descent direction.
 
     ``phi(alpha) -> (f, f', extra)``; ``f0 = phi(0)``, ``d0 = phi'(0) < 0``. Returns
     ``(alpha, f, extra, n_evaluations)`` or ``(None, f0, None, n)`` on failure.
-    Non-finite values count as "too far".
+    Non-finite values count as "too far". The search is the projected L-BFGS's
+    (:mod:`._plbfgs`: Nocedal and Wright's algorithms 3.5/3.6, expansion by 4,
+    safeguarded quadratic/bisection zoom) run in Python on ``phi``: one line search in
+    the package, compiled there, interpreted here.
     """
-    a_prev, f_prev, d_prev = 0.0, f0, d0
-    a = alpha1
-    n = 0
-    best = (None, f0, None)
-    for i in range(max_iter):
-        f, d, ex = phi(a)
-        n += 1
-        if not (np.isfinite(f) and np.isfinite(d)):
-            a = 0.5 * (a_prev + a) if a > a_prev else 0.5 * a
-            if a - a_prev < 1e-16 * max(1.0, a_prev):
-                break
-            continue
-        if f < best[1]:
-            best = (a, f, ex)
-        if f > f0 + c1 * a * d0 or (i > 0 and f >= f_prev):
-            r = _zoom(phi, a_prev, f_prev, d_prev, a, f, d, f0, d0, c1, c2)
-            return (*r[:3], n + r[3]) if r[0] is not None else (*best, n + r[3])
-        if abs(d) <= -c2 * d0:
-            return a, f, ex, n
-        if d >= 0:
-            r = _zoom(phi, a, f, d, a_prev, f_prev, d_prev, f0, d0, c1, c2)
-            return (*r[:3], n + r[3]) if r[0] is not None else (*best, n + r[3])
-        a_prev, f_prev, d_prev = a, f, d
-        a = min(2.0 * a, alpha_max)
-    return (*best, n)
+    from ._plbfgs import python_search
 
+    last: list = [None, None]
 
-def _zoom(phi, a_lo, f_lo, d_lo, a_hi, f_hi, d_hi, f0, d0, c1, c2, max_iter: int = 20):
-    n = 0
-    a_rec, f_rec = 0.0, f0
-    best = (None, f0, None)
-    for i in range(max_iter):
-        da = a_hi - a_lo
-        lo, hi = (a_lo, a_hi) if da > 0 else (a_hi, a_lo)
-        a = None
-        if i > 0:
-            a = _cubicmin(a_lo, f_lo, d_lo, a_hi, f_hi, a_rec, f_rec)
-            if a is not None and not (lo + 0.2 * (hi - lo) < a < hi - 0.1 * (hi - lo)):
-                a = None
-        if a is None:
-            a = _quadmin(a_lo, f_lo, d_lo, a_hi, f_hi)
-            if a is not None and not (lo + 0.1 * (hi - lo) < a < hi - 0.1 * (hi - lo)):
-                a = None
-        if a is None:
-            a = a_lo + 0.5 * da
-        f, d, ex = phi(a)
-        n += 1
-        if not (np.isfinite(f) and np.isfinite(d)):
-            a_rec, f_rec = a_hi, f_hi
-            a_hi, f_hi = a, np.inf
-            continue
-        if f < best[1] and f <= f0 + c1 * a * d0:
-            best = (a, f, ex)
-        if f > f0 + c1 * a * d0 or f >= f_lo:
-            a_rec, f_rec = a_hi, f_hi
-            a_hi, f_hi = a, f
-        else:
-            if abs(d) <= -c2 * d0:
-                return a, f, ex, n
-            if d * (a_hi - a_lo) >= 0:
-                a_rec, f_rec = a_hi, f_hi
-                a_hi, f_hi = a_lo, f_lo
-            else:
-                a_rec, f_rec = a_lo, f_lo
-            a_lo, f_lo, d_lo = a, f, d
-        if abs(a_hi - a_lo) <= 1e-14 * max(1.0, abs(a_lo)):
-            break
-    return (*best, n)
+    def trial(data, x, g, d, lo, hi, a, xt, gt):
+        f, s, ex = phi(a)
+        last[0], last[1] = a, ex
+        return f, s, 0.0
+
+    z = np.zeros(0)
+    a, f, n, ok = python_search(trial)(None, z, f0, z, z, d0, z, z, alpha1, alpha_max, c1, c2, max_iter, z, z)
+    if not ok:
+        return None, f0, None, n
+    if last[0] != a:  # pragma: no cover - the search ends with a trial at its step
+        f, _, ex = phi(a)
+        return a, f, ex, n + 1
+    return a, f, last[1], n
 
 
 def dfp(fun: FunGrad, x0: Sequence[float], bounds=None, *, max_iter: int = 500, gtol: float = 1e-9,
