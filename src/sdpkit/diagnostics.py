@@ -220,15 +220,16 @@ def _perms(n: int, m: int) -> np.ndarray:
 def _assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-cost pairing of rows with distinct columns (``scipy.optimize.
     linear_sum_assignment``); small problems by vectorized enumeration (at most 5040
-    pairings), so that a plain ``discretize`` does not import scipy.optimize (0.3-0.6 s)."""
+    pairings), larger ones (a multistep method's parasitic poles) by the Hungarian method
+    of :mod:`sdpkit._assignment`, so that no sweep imports scipy.optimize (0.15-0.6 s)."""
     n, m = cost.shape
     if n <= m and math.perm(m, n) <= 5040:
         P = _perms(n, m)
         best = P[int(np.argmin(cost[np.arange(n), P].sum(axis=1)))]
         return np.arange(n), best
-    from scipy.optimize import linear_sum_assignment
+    from ._assignment import min_cost_assignment
 
-    return linear_sum_assignment(cost)
+    return min_cost_assignment(cost)
 
 
 def check_pole_mapping(system, model, method: str = "") -> list[Diagnostic]:

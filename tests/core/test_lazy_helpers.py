@@ -19,3 +19,32 @@ def test_pole_pairing_matches_scipy_assignment():
         assert np.array_equal(r1, r2)
         assert abs(cost[r1, c1].sum() - cost[r2, c2].sum()) <= 1e-12 * max(1.0, cost[r2, c2].sum())
         assert len(set(c1.tolist())) == n
+
+
+def test_hungarian_assignment_matches_scipy_on_rectangular_and_tied_costs():
+    """sdpkit._assignment (the pairing of a multistep method's extra poles) against scipy:
+    the same pairing where it is unique, the same least cost where ties allow several;
+    wide, tall, empty, scaled over 16 decades and with 1e300 for non-finite distances."""
+    from sdpkit._assignment import min_cost_assignment
+
+    rng = np.random.default_rng(20261224)
+    for k in range(600):
+        n, m = int(rng.integers(0, 16)), int(rng.integers(0, 30))
+        kind = k % 4
+        if kind == 0:
+            cost = rng.random((n, m))
+        elif kind == 1:  # ties
+            cost = rng.integers(0, 4, (n, m)).astype(float)
+        elif kind == 2:
+            cost = np.abs(rng.standard_normal((n, m))) * 10.0 ** rng.uniform(-8, 8, (n, m))
+        else:
+            cost = np.where(rng.random((n, m)) < 0.2, 1e300, rng.random((n, m)))
+        r1, c1 = min_cost_assignment(cost)
+        r2, c2 = linear_sum_assignment(cost)
+        assert len(r1) == len(c1) == min(n, m)
+        assert len(set(r1.tolist())) == len(set(c1.tolist())) == len(r1) and np.all(np.diff(r1) > 0)
+        if kind != 1:
+            assert np.array_equal(r1, r2) and np.array_equal(c1, c2), (k, n, m)
+        best = cost[r2, c2].sum()
+        assert abs(cost[r1, c1].sum() - best) <= 1e-12 * max(1.0, best)
+    assert _assignment(rng.random((7, 14)))[0].tolist() == list(range(7))  # through diagnostics

@@ -13,7 +13,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     import scipy.signal as sig
-else:  # imported on first use (about 0.6 s): loading the designers registers them only
+else:  # imported on first use (about 1 s; only the nonlinear pole searches filter with it)
     from .._lazy import lazy_module
 
     sig = lazy_module("scipy.signal")
@@ -22,6 +22,7 @@ from .. import kernels
 from ..model import DiscreteModel
 from ..systems import LTISystem, pair_conjugates, zpk_to_ss
 from ._td_solve import solve_linear
+from ._zpk2sos import zpk2sos_nearest
 from .cascade import Cascade
 
 
@@ -168,7 +169,7 @@ def _free_regressors(c: Cascade, poles: np.ndarray, u: np.ndarray) -> np.ndarray
         if len(zs) == 0 and len(poles) == 0:
             V[:, i] = uu
             continue
-        sos = sig.zpk2sos(zs, np.asarray(poles, complex), 1.0)
+        sos = zpk2sos_nearest(zs, np.asarray(poles, complex), 1.0)
         v, bad = kernels.sos_filter(np.ascontiguousarray(sos), uu)
         if bad >= 0:
             raise ValueError("the fixed denominator makes the design regressors overflow over this horizon "
