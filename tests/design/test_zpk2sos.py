@@ -69,6 +69,27 @@ def test_filtered_output_equals_scipy_sosfilt():
         np.testing.assert_allclose(y, ref, rtol=1e-12, atol=1e-12 * max(1.0, float(np.max(np.abs(ref)))))
 
 
+_DEGENERATE = [
+    ([], [0.9]),  # zero-free, one real pole
+    ([], [0.5, 0.5, 0.5]),  # repeated real poles, zero-free
+    ([0.2, -0.3], [0.9, 0.8, -0.1, 0.4]),  # real only
+    ([0.0, 0.0], [0.0, 0.0, 0.0]),  # everything at the origin
+    ([1.0, 1.0, 1.0], [0.99, 0.98, 0.97]),  # the designer's difference basis (1 - x)^i
+    ([], [0.6 + 0.3j, 0.6 - 0.3j, 0.6 + 0.3j, 0.6 - 0.3j]),  # a repeated complex pair
+    ([0.5j, -0.5j], [np.exp(0.3j), np.exp(-0.3j), 1.0]),  # on the unit circle, odd order
+    ([0.1, 0.2 + 0.1j, 0.2 - 0.1j], [0.3, 0.4 + 0.2j, 0.4 - 0.2j]),  # one real pole and zero left
+    ([0.7, 0.7], [0.7 + 1e-9j, 0.7 - 1e-9j]),  # a nearly real pair
+]
+
+
+@pytest.mark.parametrize("z, p", _DEGENERATE)
+def test_degenerate_cases_equal_scipy(z, p):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = sig.zpk2sos(np.asarray(z, complex), np.asarray(p, complex), 1.5)
+    np.testing.assert_allclose(zpk2sos_nearest(z, p, 1.5), ref, rtol=0, atol=1e-15)
+
+
 def test_edge_cases():
     np.testing.assert_array_equal(zpk2sos_nearest([], [], 2.5), [[2.5, 0, 0, 1, 0, 0]])
     # one real pole: [b0 b1 0 1 a1 0], scipy pads with a zero and a pole at the origin
