@@ -11,7 +11,12 @@ frames three ways, each checked equal bit for bit:
   per-frame continuation a stepper built on ``simulate`` would make);
 - ``simulate whole``: one ``simulate`` over all frames (the floor).
 
-Prints microseconds per frame and the ratios. Timings share a loaded 2-core machine.
+Then the stepper's per-frame cost against a peer: the same frames by RK4 in a plain
+numpy loop, one frame per iteration, calling the model's compiled right-hand side
+(``model.kernels.k_eval``, the cheapest call of it there is) with the tableau's
+operations in the stepper's order (checked equal to 1e-12 relative): what a user
+writes without the stepper. Prints microseconds per frame and the ratio (peer over
+stepper). Timings share a loaded 2-core machine.
 """
 # run_all: quick
 # run_all: full
@@ -70,8 +75,46 @@ def main() -> None:
     print(f"simulate whole     {t_whole * us:9.2f} us/frame")
     from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
+    t_rk, t_np, err = rk4_vs_numpy(model, T, U)
+    print(f"rk4: stepper {t_rk * us:9.2f} us/frame, numpy per-step loop {t_np * us:9.2f} us/frame "
+          f"(ratio {t_np / t_rk:.1f}; max relative difference {err:.1e})")
+    result("nonlinear.stepper_vs_numpy_rk4_per_frame", t_np / t_rk, peer="a plain numpy RK4 loop, one frame per step",
+           target="reported", unit="speed-up per frame (wall)", stepper_us_per_frame=t_rk * 1e6 / n,
+           numpy_us_per_frame=t_np * 1e6 / n, frames=n)
+
     result("nonlinear.stepper_vs_simulate_per_frame", t_sim1 / t_step, peer="nonlinear simulate called once per frame",
            target="reported", unit="speed-up per frame (wall)", stepper_over_whole_run=t_step / t_whole, frames=n)
+
+
+def rk4_vs_numpy(model, T: float, U: np.ndarray) -> tuple[float, float, float]:
+    """Seconds for the frames of ``U`` by the RK4 stepper and by a numpy RK4 loop (best of 3)."""
+    f = model.kernels.k_eval
+    P = np.ascontiguousarray(model.parameter_vector, dtype=float)
+    x0 = np.array(model.initial, dtype=float)
+    st = model.stepper("rk4", T)
+    st.step(U[0])
+    f(x0, U[0], P)
+    t_st = t_np = np.inf
+    for _ in range(3):
+        st.reset()
+        t0 = time.perf_counter()
+        xs = [st.step(U[k]) for k in range(U.shape[0])]
+        t_st = min(t_st, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        x, ys = x0, []
+        for k in range(U.shape[0]):
+            u = U[k]
+            k1 = f(x, u, P)
+            k2 = f(x + T * (0.5 * k1), u, P)
+            k3 = f(x + T * (0.5 * k2), u, P)
+            k4 = f(x + T * (1.0 * k3), u, P)
+            x = x + T * (1.0 * k1 + 2.0 * k2 + 2.0 * k3 + 1.0 * k4) / 6.0
+            ys.append(x)
+        t_np = min(t_np, time.perf_counter() - t0)
+    a, b = np.array(xs), np.array(ys)
+    err = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300)))
+    assert np.allclose(a, b, rtol=1e-12, atol=0.0), err
+    return t_st, t_np, err
 
 
 if __name__ == "__main__":

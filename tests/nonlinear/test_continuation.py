@@ -132,3 +132,47 @@ def test_x0_and_model_method_shortcuts(wobbly):
     np.testing.assert_array_equal(r.X[0], x0)
     st = wobbly.stepper("hamming", T, startup="repeat", x0=x0)
     np.testing.assert_array_equal(np.array([st.step(u) for u in r.U[:-1]]), r.X[1:])
+
+
+
+def _pend(x, u, p):
+    return np.array([x[1], -p[0] * np.sin(x[0]) - 0.3 * x[1] + u[0] + 0.1 * u[1]])
+
+
+@pytest.mark.parametrize("method", ["rk4", "ab3", "hamming", "am3", "operator"])
+def test_the_stepper_takes_any_input_form_and_runs_uncompiled_too(wobbly, method):
+    """A frame is one compiled call on packed buffers (_loops._k_step_*); inputs as a float64
+    row, a list, an int array, a strided view or a (1, nu) array give the same frames, the
+    returned state is a copy, and the same templates run as plain Python (jit=False)."""
+    from sdpkit.nonlinear import model_from_function
+
+    spec = _spec(method)
+    rng = np.random.default_rng(5)
+    n = 40
+    U = np.ascontiguousarray(rng.uniform(-1, 1, (n, 2)))
+    wide = np.repeat(U, 3, axis=1)  # wide[k, ::3] == U[k], a strided view
+    plain = model_from_function(_pend, states=["th", "w"], inputs=["tau", "d"], parameters={"g": 9.81},
+                                initial=[1.0, 0.0], jit=False)
+    for m, forms in ((wobbly, (lambda k: U[k], lambda k: [float(v) for v in U[k]], lambda k: wide[k, ::3],
+                               lambda k: U[k:k + 1])),
+                     (plain, (lambda k: U[k], lambda k: wide[k, ::3]))):
+        ref = simulate(m, spec, T, u=U)
+        for form in forms:
+            st = m.stepper(spec, T)
+            xs = []
+            for k in range(n):
+                x = st.step(form(k))
+                xs.append(x.copy())
+                x[0] = 99.0  # a copy: the stepper's buffers are untouched
+            np.testing.assert_array_equal(np.array(xs), ref.X[1:])
+            np.testing.assert_array_equal(st.x, ref.X[-1])
+            assert st.evaluations == ref.evaluations and st.k == n
+        st.step(np.ones(2, dtype=np.int64))  # converted, not refused
+        with pytest.raises(ValueError, match="u must have 2 values"):
+            st.step(np.zeros(3))
+        # the evaluations count survives a state assignment; the state round-trips
+        before = st.evaluations
+        st.state = ref.final_state
+        assert st.evaluations == before and st.k == n
+        np.testing.assert_array_equal(st.state.history, ref.final_state.history)
+        np.testing.assert_array_equal(st.state.past, ref.final_state.past)

@@ -71,7 +71,8 @@ def _module_source(rhs_src: str, cache: bool) -> str:
         "",
     ]
     for t in _loops.KERNEL_TEMPLATES:
-        lines += ["", deco, textwrap.dedent(inspect.getsource(t)).strip(), ""]
+        d = deco.replace(")", ", inline='always')") if t.__name__ in _loops.INLINED else deco
+        lines += ["", d, textwrap.dedent(inspect.getsource(t)).strip(), ""]
     return "\n".join(lines) + "\n"
 
 
@@ -139,7 +140,8 @@ def kernels_from_function(func: Callable, *, returns: bool, jit: bool = True) ->
 
         g: dict = {"np": np, "math": math, "rhs": rhs}
         for t in _loops.KERNEL_TEMPLATES:
-            g[t.__name__] = njit(error_model="numpy")(types.FunctionType(t.__code__, g, t.__name__))
+            inline = "always" if t.__name__ in _loops.INLINED else "never"
+            g[t.__name__] = njit(error_model="numpy", inline=inline)(types.FunctionType(t.__code__, g, t.__name__))
         ker = Kernels(g, True, key)
     ker._func = func
     _MEMO[key] = ker

@@ -316,9 +316,82 @@ def _k_eval(x, u, P):  # pragma: no cover - compiled
     return out
 
 
+# ---- the entry points: every buffer packed in two arrays, so that a call has four
+# arguments (a compiled call's cost grows with its argument count: the stepper makes one
+# a frame). ``S`` (int64): nx, nu, rows, f_rows, p, k, evaluations, start, nhist, mode,
+# past_rows, step, then (offset, length) in ``W`` of each part; ``W`` (float64): the parts
+# X (rows x nx), F (f_rows x nx), U (rows x nu), P, lo, hi, T, then the plan's arrays
+# (see :func:`pack`). ``step`` 0: run every row from p; 1: one frame with ``u`` held,
+# then move the buffer on (the stepper's frame; ``out`` gets the new state).
+
+
+def _k_part(W, S, j):  # pragma: no cover - compiled
+    o = S[12 + 2 * j]
+    return W[o:o + S[13 + 2 * j]]
+
+
+def _k_views(W, S, u):  # pragma: no cover - compiled
+    """The buffers of the run from row p (X, U cut after row p + 1 for a step; u in U[p])."""
+    nx, nu, p, rows = S[0], S[1], S[4], S[2]
+    end = p + 2 if S[11] else rows
+    X = _k_part(W, S, 0).reshape((rows, nx))[:end]
+    F = _k_part(W, S, 1).reshape((S[3], nx))
+    U = _k_part(W, S, 2).reshape((rows, nu))[:end]
+    if S[11]:
+        for i in range(nu):
+            U[p, i] = u[i]
+    return X, F, U, _k_part(W, S, 3), _k_part(W, S, 4), _k_part(W, S, 5), _k_part(W, S, 6)[0]
+
+
+def _k_done(W, S, good, out):  # pragma: no cover - compiled
+    """The frames completed (``good - p``). After a completed step the buffer moves on
+    (``p`` up to ``past_rows``, then the rows shift) and ``out`` gets the new state; a
+    rejected step leaves everything (X[p + 1] holds the rejected state)."""
+    nx, p = S[0], S[4]
+    if S[11] == 0 or good != p + 1:
+        return good - p
+    S[5] += 1
+    X = _k_part(W, S, 0).reshape((S[2], nx))
+    if p < S[10]:
+        p += 1
+        S[4] = p
+    else:
+        for r in range(X.shape[0] - 1):
+            for i in range(nx):
+                X[r, i] = X[r + 1, i]
+    for i in range(nx):
+        out[i] = X[p, i]
+    return 1
+
+
+def _k_drive_rk(W, S, u, out):  # pragma: no cover - compiled
+    X, F, U, P, lo, hi, T = _k_views(W, S, u)
+    w = _k_part(W, S, 8)
+    a = _k_part(W, S, 7).reshape((w.shape[0], w.shape[0]))
+    g = _k_part(W, S, 9)
+    good = _k_rk(X[0], U, P, T, a, w, g[0], g[1], lo, hi, X)  # one-step methods: p == 0
+    S[6] += w.shape[0] * good
+    return _k_done(W, S, good, out)
+
+
+def _k_drive_opc(W, S, u, out):  # pragma: no cover - compiled
+    X, F, U, P, lo, hi, T = _k_views(W, S, u)
+    good = _k_opc(X, F, S[4], S[5], U, P, T, _k_part(W, S, 7), S[7], lo, hi, S[6:7])
+    return _k_done(W, S, good, out)
+
+
+def _k_drive_lmm(W, S, u, out):  # pragma: no cover - compiled
+    X, F, U, P, lo, hi, T = _k_views(W, S, u)
+    good = _k_lmm(X, F, S[4], S[5], U, P, T, _k_part(W, S, 7), _k_part(W, S, 8), _k_part(W, S, 9),
+                  _k_part(W, S, 10), _k_part(W, S, 11), _k_part(W, S, 12), _k_part(W, S, 13), _k_part(W, S, 14),
+                  S[9], S[8], S[7], lo, hi, S[6:7])
+    return _k_done(W, S, good, out)
+
+
 #: the templates, in definition order, compiled next to each model's rhs
 KERNEL_TEMPLATES = (_k_ok, _k_rk4_step, _k_rk, _k_advance, _k_scratch, _k_start_frame, _k_fill, _k_frame, _k_opc, _k_operator, _k_past, _k_formula,
-                    _k_newton, _k_lmm, _k_rms, _k_operator_J, _k_eval)
+                    _k_newton, _k_lmm, _k_rms, _k_operator_J, _k_eval, _k_part, _k_views, _k_done,
+                    _k_drive_rk, _k_drive_opc, _k_drive_lmm)
 
 
 # ---------------------------------------------------------------------------------------
@@ -411,16 +484,48 @@ def history_rows(m: Any) -> int:
     return Plan(m).f_rows
 
 
+#: the loops compiled only into their callers (numba inlines them): a driver or the ARSO
+#: loop is then the one compiled copy, not a second one beside a copy of its own
+INLINED = frozenset({"_k_rk", "_k_opc", "_k_lmm", "_k_part", "_k_views", "_k_done"})
+
+#: the entry point of each loop kind (:func:`pack` lays out its buffers)
+DRIVERS = {"rk": "k_drive_rk", "operator": "k_drive_opc", "lmm": "k_drive_lmm"}
+
+
+def _plan_parts(pl: Plan) -> list:
+    """The plan's arrays in the order the drivers read them (after X, F, U, P, lo, hi, T):
+    rk ``a, w, (gnum, gden)``; operator ``lam``; lmm the eight tables of :func:`lmm_arrays`."""
+    if pl.kind == "rk":
+        a, w, gnum, gden = pl.args
+        return [a, w, np.array([gnum, gden])]
+    if pl.kind == "operator":
+        return [pl.args[0]]
+    return list(pl.args[:8])
+
+
+def pack(pl: Plan, X: np.ndarray, F: np.ndarray, U: np.ndarray, P: np.ndarray, T: float, start: int,
+         lo: np.ndarray, hi: np.ndarray, p: int, k0: int, evaluations: int = 0, step: bool = False):
+    """The two buffers ``(W, S)`` of a driver (the layout above) and views ``(X, F, U)``
+    of W's parts; W starts as copies of the arrays given."""
+    nx, nu = X.shape[1], U.shape[1]
+    parts = [X, F, U, P, lo, hi, np.array([float(T)]), *_plan_parts(pl)]
+    sizes = [int(np.size(a)) for a in parts]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+    mode = {"rk": 0, "operator": 3}.get(pl.kind, pl.args[-1])
+    head = [nx, nu, X.shape[0], F.shape[0], p, k0, evaluations, start, pl.nhist, mode, pl.past_rows, int(step)]
+    S = np.array(head + [v for o, n in zip(offsets, sizes) for v in (o, n)], dtype=np.int64)
+    W = np.concatenate([np.ravel(np.asarray(a, dtype=float)) for a in parts])
+    views = tuple(W[o:o + n].reshape(a.shape) for a, o, n in zip(parts[:3], offsets, sizes))
+    return W, S, views
+
+
 def run(kernels, pl: Plan, X: np.ndarray, F: np.ndarray, p: int, k0: int, U: np.ndarray, P: np.ndarray, T: float,
         start: int, lo: np.ndarray, hi: np.ndarray, cnt: np.ndarray) -> int:
-    """Run the loop of plan ``pl`` over the buffers (see the module docstring); returns the
-    row of the last good frame."""
-    if pl.kind == "rk":
-        x0 = np.ascontiguousarray(X[p])
-        Xv = X[p:]
-        good = int(kernels.k_rk(x0, U[p:], P, T, *pl.args, lo, hi, Xv))
-        cnt[0] += pl.args[1].shape[0] * good
-        return p + good
-    if pl.kind == "operator":
-        return int(kernels.k_opc(X, F, p, k0, U, P, T, pl.args[0], start, lo, hi, cnt))
-    return int(kernels.k_lmm(X, F, p, k0, U, P, T, *pl.args, pl.nhist, start, lo, hi, cnt))
+    """Run the loop of plan ``pl`` over the buffers (see the module docstring; ``X`` and
+    ``F`` are updated in place); returns the row of the last good frame."""
+    W, S, (Xw, Fw, _) = pack(pl, X, F, U, P, T, start, lo, hi, p, k0)
+    good = p + int(getattr(kernels, DRIVERS[pl.kind])(W, S, np.zeros(0), np.zeros(0)))
+    X[...] = Xw
+    F[...] = Fw
+    cnt[0] += S[6]
+    return good

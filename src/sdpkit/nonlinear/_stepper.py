@@ -150,6 +150,11 @@ class NonlinearStepper:
     leaves the model's limits (or an implicit step that does not converge) raises
     ``ValueError``; the stepper then needs ``reset``. The steps are those of
     :func:`~sdpkit.nonlinear.simulate`, bit for bit.
+
+    A frame is one compiled call (the loop's driver, ``_loops._k_drive_*``, on the two
+    packed buffers of :func:`._loops.pack`): a contiguous, writeable float64 ``u`` of the
+    input's length passes through as it is; anything else is copied first (so that the
+    call always has the one compiled type).
     """
 
     def __init__(self, model: Any, method: Any, T: float, *, startup: Any = None, x0: Any = None):
@@ -158,12 +163,14 @@ class NonlinearStepper:
         self._plan = _loops.plan(self._m)
         self._startup = integ.resolve_startup(startup)
         self._T = check_T(T)
-        self._P = np.ascontiguousarray(model.parameter_vector, dtype=float)
         self._lo = np.ascontiguousarray(model.lower, dtype=float)
         self._hi = np.ascontiguousarray(model.upper, dtype=float)
-        self._code = integ.startup_code(self._startup)
-        self._ker = model.kernels
-        self._cnt = np.zeros(1, dtype=np.int64)
+        self._nu = len(model.inputs)
+        self._u_nominal = np.array(model.nominal_inputs, dtype=float)  # writeable: one compiled type
+        self._kernel = getattr(model.kernels, _loops.DRIVERS[self._plan.kind])
+        self._P = np.ascontiguousarray(model.parameter_vector, dtype=float)
+        self._out = np.empty(model.n_states)
+        self._S = np.zeros(7, dtype=np.int64)  # S[6]: the evaluations, kept over state changes
         self.reset(x0)
 
     def reset(self, x0: Any = None) -> None:
@@ -172,67 +179,59 @@ class NonlinearStepper:
 
     @property
     def state(self) -> NonlinearState:
-        p = self._p
-        Xb = self._X
-        return NonlinearState(Xb[p], Xb[:p], self._F, self._k, self._m.name, self._startup, self._T)
+        p = int(self._S[4])
+        return NonlinearState(self._X[p], self._X[:p], self._F, int(self._S[5]), self._m.name, self._startup, self._T)
 
     @state.setter
     def state(self, st: NonlinearState) -> None:
         if not isinstance(st, NonlinearState):
             raise TypeError(f"state must be a NonlinearState, got {type(st).__name__}")
         st.check(self.model, self._m, self._T, self._startup)
-        nx = self.model.n_states
-        rows = self._plan.past_rows + 2
-        self._X = np.full((rows, nx), np.nan)
-        self._U = np.zeros((rows, len(self.model.inputs)))
-        self._p = st.past.shape[0]
-        self._X[: self._p] = st.past
-        self._X[self._p] = st.x
-        self._F = np.array(st.history, dtype=float)
-        self._k = st.k
+        nx, nu = self.model.n_states, self._nu
+        X = np.full((self._plan.past_rows + 2, nx), np.nan)
+        p = st.past.shape[0]
+        X[:p] = st.past
+        X[p] = st.x
+        self._W, self._S, (self._X, self._F, _) = _loops.pack(
+            self._plan, X, np.array(st.history, dtype=float), np.zeros((X.shape[0], nu)), self._P, self._T,
+            integ.startup_code(self._startup), self._lo, self._hi, p, st.k, self.evaluations, step=True)
         self._failed = False
 
     @property
     def k(self) -> int:
         """Frames advanced since frame 0."""
-        return self._k
+        return int(self._S[5])
 
     @property
     def t(self) -> float:
-        return self._k * self._T
+        return self.k * self._T
 
     @property
     def x(self) -> np.ndarray:
         """The current state (a copy)."""
-        return self._X[self._p].copy()
+        return self._X[self._S[4]].copy()
 
     def step(self, u: Any = None) -> np.ndarray:
         """Advance one frame with the input ``u`` held (default the model's nominal inputs)."""
         if self._failed:
             raise ValueError("the run was aborted (a state left its limits); call reset() first")
-        nu = len(self.model.inputs)
-        uu = self.model.nominal_inputs if u is None else np.asarray(u, dtype=float).ravel()
-        if uu.size != nu:
-            raise ValueError(f"u must have {nu} values (inputs {list(self.model.inputs)}), got {uu.size}")
-        p = self._p
-        self._U[p] = uu
-        X = self._X[: p + 2]
-        good = _loops.run(self._ker, self._plan, X, self._F, p, self._k, self._U[: p + 2], self._P, self._T,
-                          self._code, self._lo, self._hi, self._cnt)
-        if good != p + 1:
+        if u is None:
+            u = self._u_nominal
+        elif not (type(u) is np.ndarray and u.dtype == np.float64 and u.ndim == 1 and u.size == self._nu
+                  and u.flags.c_contiguous and u.flags.writeable):
+            u = np.array(u, dtype=float).ravel()
+            if u.size != self._nu:
+                raise ValueError(f"u must have {self._nu} values (inputs {list(self.model.inputs)}), got {u.size}")
+        if not self._kernel(self._W, self._S, u, self._out):
             self._failed = True
-            which = [s for s, v, lo, hi in zip(self.model.states, X[p + 1], self._lo, self._hi)
+            x = self._X[self._S[4] + 1]
+            which = [s for s, v, lo, hi in zip(self.model.states, x, self._lo, self._hi)
                      if not (np.isfinite(v) and lo <= v <= hi)]
             what = ", ".join(which) or "the implicit step (Newton did not converge)"
             raise ValueError(f"step at t = {self.t:g} s aborted: {what} non-finite or outside its limits")
-        self._k += 1
-        if p < self._plan.past_rows:
-            self._p = p + 1
-        else:
-            self._X[:-1] = self._X[1:]
-        return self._X[self._p].copy()
+        return self._out.copy()
 
     @property
     def evaluations(self) -> int:
         """Right-hand-side evaluations since construction."""
-        return int(self._cnt[0])
+        return int(self._S[6])
