@@ -444,9 +444,10 @@ class Plan:
     """How a record runs: its loop kind (``"rk"``, ``"operator"``, ``"lmm"``), the arrays
     it needs, the rows of derivative history ``F`` and the past states it reads."""
 
-    __slots__ = ("kind", "args", "f_rows", "past_rows", "nhist")
+    __slots__ = ("kind", "args", "f_rows", "past_rows", "nhist", "tail")
 
     def __init__(self, m: Any):
+        self.tail: Any = None  # the plan's arrays packed for the drivers (see :func:`pack`)
         self.nhist = int(getattr(m, "startup_steps", 0))
         if isinstance(m, RungeKutta):
             s = m.stages
@@ -474,14 +475,26 @@ class Plan:
             self.past_rows = max(pa.shape[0], ca.shape[0]) - 1
 
 
+_PLANS: dict[Any, Plan] = {}
+
+
 def plan(m: Any) -> Plan:
-    """The :class:`Plan` of a record of :mod:`sdpkit.integration`."""
-    return Plan(m)
+    """The :class:`Plan` of a record of :mod:`sdpkit.integration` (built once per record:
+    the records are frozen, equal records have equal plans)."""
+    try:
+        return _PLANS[m]
+    except KeyError:
+        pl = _PLANS[m] = Plan(m)
+        if len(_PLANS) > 256:  # user lambdas make new records: keep the memo small
+            _PLANS.pop(next(iter(_PLANS)))
+        return pl
+    except TypeError:  # pragma: no cover - an unhashable record
+        return Plan(m)
 
 
 def history_rows(m: Any) -> int:
     """Rows of derivative history a record's loop keeps."""
-    return Plan(m).f_rows
+    return plan(m).f_rows
 
 
 #: the loops compiled only into their callers (numba inlines them): a driver or the ARSO
@@ -507,16 +520,26 @@ def pack(pl: Plan, X: np.ndarray, F: np.ndarray, U: np.ndarray, P: np.ndarray, T
          lo: np.ndarray, hi: np.ndarray, p: int, k0: int, evaluations: int = 0, step: bool = False):
     """The two buffers ``(W, S)`` of a driver (the layout above) and views ``(X, F, U)``
     of W's parts; W starts as copies of the arrays given."""
-    nx, nu = X.shape[1], U.shape[1]
-    parts = [X, F, U, P, lo, hi, np.array([float(T)]), *_plan_parts(pl)]
-    sizes = [int(np.size(a)) for a in parts]
-    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-    mode = {"rk": 0, "operator": 3}.get(pl.kind, pl.args[-1])
-    head = [nx, nu, X.shape[0], F.shape[0], p, k0, evaluations, start, pl.nhist, mode, pl.past_rows, int(step)]
-    S = np.array(head + [v for o, n in zip(offsets, sizes) for v in (o, n)], dtype=np.int64)
-    W = np.concatenate([np.ravel(np.asarray(a, dtype=float)) for a in parts])
-    views = tuple(W[o:o + n].reshape(a.shape) for a, o, n in zip(parts[:3], offsets, sizes))
-    return W, S, views
+    if pl.tail is None:  # the plan's arrays, laid out once per plan
+        tail = _plan_parts(pl)
+        pl.tail = (np.concatenate([np.ravel(a) for a in tail]).astype(float), [int(np.size(a)) for a in tail])
+    parts = (X, F, U, P, lo, hi)
+    sizes = [a.size for a in parts] + [1] + pl.tail[1]
+    head = [X.shape[1], U.shape[1], X.shape[0], F.shape[0], p, k0, evaluations, start, pl.nhist,
+            {"rk": 0, "operator": 3}.get(pl.kind, pl.args[-1]), pl.past_rows, int(step)]
+    o = 0
+    for n in sizes:
+        head += (o, n)
+        o += n
+    W = np.empty(o)
+    views = []
+    for j, a in enumerate(parts):
+        v = W[head[12 + 2 * j]: head[12 + 2 * j] + sizes[j]].reshape(a.shape)
+        v[...] = a
+        views.append(v)
+    W[head[24]] = T
+    W[head[26]:] = pl.tail[0]
+    return W, np.array(head, dtype=np.int64), tuple(views[:3])
 
 
 def run(kernels, pl: Plan, X: np.ndarray, F: np.ndarray, p: int, k0: int, U: np.ndarray, P: np.ndarray, T: float,
