@@ -257,7 +257,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         from .study import sweep
 
         idx = [i for i in index.replace(" ", ",").split(",") if i]
-        spec = executor_from_cli(scheduler, serial, workers)
+        from ._forkmap import can_fork
+
+        spec = executor_from_cli(scheduler, serial, workers, default="fork" if can_fork() else None)
         with sdpkit_notes() as notes, executor_session(spec, workers) as ex:
             s, inp, names, Ts = _sweep_args(system, methods_, periods, signal)
             res = sweep(s, names, Ts, [inp], indices=idx, t_final=t_final, reference_method=reference_method, progress=show_progress(json_out, quiet),
@@ -340,10 +342,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
     ):
         """Run a whole study from a TOML project file and write its report.
 
-        Grids (the [study] periods with --scheduler/--serial/--workers, [envelope] points,
-        ARSO restarts) run on local processes by default, on a Dask cluster with
-        --scheduler, here with --serial; finished tasks are journaled so --resume
-        continues an interrupted run."""
+        Grids (the [study] periods, [envelope] points, ARSO restarts) run by default on
+        local processes forked from this one, one per CPU core (Linux; elsewhere the
+        periods run here and the other grids on spawned processes), on a spawned pool
+        with --workers, on a Dask cluster with --scheduler, here with --serial; finished
+        tasks are journaled so --resume continues an interrupted run."""
         import json
         import os
 
@@ -357,9 +360,10 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             from .budget import parse_budget
 
             overrides = {"study": {"budget": parse_budget(budget)}}
+        from ._forkmap import can_fork
         from .executor import executor_session
 
-        spec = executor_from_cli(scheduler, serial, workers)
+        spec = executor_from_cli(scheduler, serial, workers, default="fork" if can_fork() else None)
         with sdpkit_notes() as notes, executor_session(spec, workers) as ex:
             # the PNGs render over one process per CPU unless SDPKIT_RENDER_JOBS says otherwise
             jobs = None if os.environ.get("SDPKIT_RENDER_JOBS", "").strip() else 0

@@ -4,13 +4,13 @@
 callable returning the Figure) into ``name -> (PNG bytes, extra)``; :func:`render_pngs`
 keeps the bytes only. Each figure is drawn once (no ``bbox_inches="tight"``, which draws
 twice; figures from :func:`sdpkit._figstyle.finish` are already laid out). With ``jobs > 1``
-on a platform that forks, worker processes are forked and every process (this one too)
-takes the next figure from a shared counter until none is left, so a slow figure does not
-hold up a fixed share. A builder runs in the process that renders its figure: figure
-construction and layout are parallel too, and nothing is pickled but the results (each
-worker opens its own fonts). ``extract(name, figure)``, run there after the PNG, returns
-what else the caller needs of a figure (an interactive spec, a caption); warnings raised
-while building are recorded there and raised again here. The PNGs carry no time stamp or
+on Linux the figures are shared over forked processes (:func:`sdpkit._forkmap.fork_map`:
+each process, this one too, takes the next figure until none is left). A builder runs in
+the process that renders its figure: figure construction and layout are parallel too,
+and nothing is pickled but the results (each worker opens its own fonts).
+``extract(name, figure)``, run there after the PNG, returns what else the caller needs of
+a figure (an interactive spec, a caption); warnings raised while building are raised
+again here, in figure order. The PNGs carry no time stamp or
 software tag that varies, so serial and parallel rendering give byte-identical files.
 
 ``jobs``: None reads ``SDPKIT_RENDER_JOBS`` (default 1: serial); 0 means one per CPU.
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import io
 import os
-import warnings
 from typing import Any, Callable, Mapping
 
 __all__ = ["render_png", "render_pngs", "render_figures", "render_jobs", "build_figure", "DPI"]
@@ -88,33 +87,14 @@ Extract = Callable[[str, Any], Any]
 Result = tuple[bytes, Any]
 
 
-def _render_one(name: str, obj: Any, dpi: float | None, extract: Extract | None) -> tuple[Result, list]:
+def _render_one(name: str, obj: Any, dpi: float | None, extract: Extract | None) -> Result:
     try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            fig = build_figure(obj)
-            png = render_png(fig, dpi)
-            extra = extract(name, fig) if extract is not None else None
+        fig = build_figure(obj)
+        png = render_png(fig, dpi)
+        extra = extract(name, fig) if extract is not None else None
     except Exception as exc:
         raise RuntimeError(f"figure {name!r} failed to render: {type(exc).__name__}: {exc}") from exc
-    return (png, extra), [(w.category, str(w.message)) for w in caught]
-
-
-def _render_many(figs: list[tuple[str, Any]], dpi: float | None, extract: Extract | None = None,
-                 take: Callable[[], int] | None = None) -> tuple[dict[str, Result], list]:
-    """Render ``figs`` in order, or (``take``) the items whose indices ``take()`` hands out
-    until it returns -1."""
-    out: dict[str, Result] = {}
-    caught: list = []
-    k = -1
-    while True:
-        k = take() if take is not None else k + 1
-        if k < 0 or k >= len(figs):
-            break
-        name, obj = figs[k]
-        out[name], w = _render_one(name, obj, dpi, extract)
-        caught += w
-    return out, caught
+    return png, extra
 
 
 def _fresh_fonts() -> None:  # pragma: no cover - in the child
@@ -131,41 +111,6 @@ def _fresh_fonts() -> None:  # pragma: no cover - in the child
         cached.cache_clear()
 
 
-def _worker(figs: list[tuple[str, Any]], dpi: float | None, extract: Extract | None, take: Callable[[], int],
-            fd: int) -> None:  # pragma: no cover - in the child
-    import pickle
-
-    _fresh_fonts()
-
-    try:
-        res: Any = ("ok", _render_many(figs, dpi, extract, take))
-    except BaseException as exc:  # noqa: BLE001 - reported to the parent
-        res = ("error", str(exc))
-    try:
-        data = pickle.dumps(res, protocol=pickle.HIGHEST_PROTOCOL)
-    except Exception as exc:  # noqa: BLE001 - an extract that returned something unpicklable
-        data = pickle.dumps(("error", f"a render result could not be sent back: {exc}"))
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-
-
-def _counter(n: int) -> Callable[[], int]:
-    """A ``take()`` shared by forked processes: 0, 1, ..., n - 1 once each, then -1."""
-    from multiprocessing import Value
-
-    v = Value("l", 0)
-
-    def take() -> int:
-        with v.get_lock():
-            k = int(v.value)
-            if k >= n:
-                return -1
-            v.value = k + 1
-            return k
-
-    return take
-
-
 def render_pngs(figures: Mapping[str, Any], jobs: int | None = None, dpi: float | None = None) -> dict[str, bytes]:
     """Render ``name -> Figure`` (or builder) to ``name -> PNG bytes``; see
     :func:`render_figures`."""
@@ -178,63 +123,9 @@ def render_figures(figures: Mapping[str, Any], jobs: int | None = None, dpi: flo
     (PNG bytes, extract(name, figure) or None)``, in the order given (``dpi`` as in
     :func:`render_png`), over ``jobs`` processes (see the module text). Raises
     ``RuntimeError`` naming the first figure that fails; nothing is returned then."""
+    from ._forkmap import fork_map
+
     items = list(figures.items())
-    n = min(render_jobs(jobs), len(items))
-    if n <= 1 or len(items) < _MIN_PARALLEL or not hasattr(os, "fork"):
-        serial, said = _render_many(items, dpi, extract)
-        _warn_again(said)
-        return serial
-    import pickle
-
-    take = _counter(len(items))
-    procs = []
-    for _ in range(n - 1):
-        rfd, wfd = os.pipe()
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - child
-            code = 0
-            try:
-                os.close(rfd)
-                _worker(items, dpi, extract, take, wfd)
-            except BaseException:  # noqa: BLE001
-                code = 1
-            finally:
-                os._exit(code)
-        os.close(wfd)
-        procs.append((pid, rfd))
-    results: dict[str, Result] = {}
-    caught: list = []
-    error: str | None = None
-    try:
-        mine, caught = _render_many(items, dpi, extract, take)
-        results.update(mine)
-    except RuntimeError as exc:
-        error = str(exc)
-    for pid, rfd in procs:
-        with os.fdopen(rfd, "rb") as f:
-            data = f.read()
-        os.waitpid(pid, 0)
-        if error is not None:
-            continue
-        if not data:
-            error = "a render process died without an answer"
-            continue
-        status, payload = pickle.loads(data)
-        if status != "ok":
-            error = payload
-        else:
-            results.update(payload[0])
-            caught += payload[1]
-    if error is not None:
-        raise RuntimeError(error)
-    _warn_again(caught)
-    return {name: results[name] for name, _ in items}
-
-
-def _warn_again(caught: list) -> None:
-    """Raise the warnings recorded while building the figures here, once each."""
-    seen = set()
-    for cat, msg in caught:
-        if (cat, msg) not in seen:
-            seen.add((cat, msg))
-            warnings.warn(msg, cat if isinstance(cat, type) and issubclass(cat, Warning) else UserWarning, stacklevel=3)
+    n = render_jobs(jobs) if len(items) >= _MIN_PARALLEL else 1
+    out = fork_map(lambda k: _render_one(items[k][0], items[k][1], dpi, extract), len(items), n, init=_fresh_fonts)
+    return {name: r for (name, _), r in zip(items, out)}

@@ -6,6 +6,12 @@ task order, whatever runs them. ``executor`` picks what does:
 - ``"serial"``: one after the other in this process;
 - ``"processes"`` (the default): a pool of local worker processes (``workers`` of them,
   default one per CPU core; ``spawn`` start method, safe with numba and threads);
+- ``"fork"``: local processes forked from this one (Linux; elsewhere ``"serial"``),
+  ``workers`` of them with this one, default one per CPU core: they start in milliseconds
+  with everything loaded here, nothing is pickled but the results, and when there are
+  more tasks than workers the first runs here first so that what it loads lazily (compiled
+  kernels) is inherited (:func:`sdpkit._forkmap.fork_map`); the tasks' warnings are raised
+  here, in task order. What ``sdp run`` uses by default;
 - a ``distributed.Client``: its cluster (the tasks are submitted with ``pure=False``);
 - a scheduler address (``"tcp://host:8786"`` or ``"host:8786"``): a client is connected
   for the call (within :data:`CONNECT_TIMEOUT` seconds, else a one-line error) and closed
@@ -50,7 +56,7 @@ __all__ = ["CONNECT_TIMEOUT", "EXECUTORS", "Journal", "map_tasks", "describe_exe
 #: seconds to wait for a Dask scheduler given by address
 CONNECT_TIMEOUT = 5.0
 #: the executors named by a string (besides a scheduler address)
-EXECUTORS = ("serial", "processes")
+EXECUTORS = ("serial", "processes", "fork")
 _JOURNAL_FORMAT = "sdpkit-journal-1"
 
 
@@ -228,6 +234,10 @@ def _seeds(seed: Any, n: int) -> list[np.random.SeedSequence] | None:
     return ss.spawn(n)
 
 
+def _cpus() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def _call(func: Callable, task: Any, seed: Any) -> Any:
     return func(task) if seed is None else func(task, seed)
 
@@ -288,6 +298,13 @@ def map_tasks(
     if executor == "serial":
         for i in todo:
             finish(i, _call(func, tasks[i], seed_of(i)))
+        return results
+    if executor == "fork":
+        from ._forkmap import fork_map
+
+        n_fork = min(len(todo), workers or _cpus())
+        fork_map(lambda j: _call(func, tasks[todo[j]], seed_of(todo[j])), len(todo), n_fork, warm=True,
+                 done=lambda j, value: finish(todo[j], value))
         return results
     if isinstance(executor, str) and executor != "processes":
         client = _connect(executor, CONNECT_TIMEOUT)

@@ -1,0 +1,116 @@
+"""sdpkit._forkmap.fork_map: what the caller sees does not depend on where an item ran
+(results in order, warnings in item order, the lowest failing item's exception)."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import pytest
+
+from sdpkit._forkmap import can_fork, fork_map
+
+needs_fork = pytest.mark.skipif(not can_fork(), reason="fork_map forks on Linux only")
+
+
+class _Odd(Exception):
+    def __init__(self, a, b):  # does not pickle back (two required arguments)
+        super().__init__(f"{a}/{b}")
+
+
+@pytest.mark.parametrize("jobs", [1, 3])
+def test_results_in_order_and_done_for_every_item(jobs):
+    seen = []
+    out = fork_map(lambda k: (k * k, os.getpid()), 17, jobs, warm=True, done=lambda k, v: seen.append((k, v[0])))
+    assert [v for v, _ in out] == [k * k for k in range(17)]
+    assert sorted(seen) == [(k, k * k) for k in range(17)]
+    if jobs > 1 and can_fork():
+        assert out[0][1] == os.getpid()  # warm: item 0 ran here, before the fork
+        assert len({p for _, p in out}) > 1  # ... and the workers did some of the rest
+
+
+@needs_fork
+def test_warnings_raised_here_in_item_order():
+    def fn(k):
+        warnings.warn(f"item {k}", UserWarning, stacklevel=1)
+        return k
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert fork_map(fn, 9, 3) == list(range(9))
+    assert [str(w.message) for w in caught] == [f"item {k}" for k in range(9)]
+    assert all(w.filename == __file__ for w in caught)
+
+
+@needs_fork
+def test_the_lowest_failing_item_raises_its_own_exception():
+    def fn(k):
+        if k in (5, 11):
+            raise ValueError(f"bad item {k}")
+        return k
+
+    with pytest.raises(ValueError, match="bad item 5"):
+        fork_map(fn, 16, 3)
+
+    def odd(k):
+        if k == 7:
+            raise _Odd("x", k)
+        return k
+
+    with pytest.raises((RuntimeError, _Odd), match="x/7"):
+        fork_map(odd, 12, 2)
+
+
+@needs_fork
+def test_a_result_that_does_not_pickle_is_an_error_naming_it():
+    import time
+
+    def fn(k):
+        time.sleep(0.05)  # long enough for the worker to take items too
+        return lambda: k  # a closure does not pickle
+
+    with pytest.raises(RuntimeError, match="could not be sent back"):
+        fork_map(fn, 8, 2)
+
+
+def test_map_tasks_fork_equals_serial_with_seeds(tmp_path):
+    import numpy as np
+
+    from sdpkit.executor import Journal, map_tasks
+
+    def draw(x, seed):
+        return [x, float(np.random.default_rng(seed).standard_normal())]
+
+    tasks = list(range(11))
+    serial = map_tasks(draw, tasks, executor="serial", seed=3)
+    jr = Journal(tmp_path / "j.jsonl", "fp")
+    ticks = []
+    forked = map_tasks(draw, tasks, executor="fork", seed=3, workers=2, journal=jr, stage="d",
+                       progress=lambda: ticks.append(1))
+    assert forked == serial and len(ticks) == len(tasks)
+    assert sorted(Journal(tmp_path / "j.jsonl", "fp", resume=True).done("d")) == tasks
+
+
+@needs_fork
+def test_sweep_over_forked_periods_equals_the_sweep_here():
+    """What `sdp run` does by default (executor "fork"): the same records, orders and notes
+    as the sweep in this process, on a lightly damped plant with an unstable AB-2."""
+    import numpy as np
+
+    import sdpkit
+    from sdpkit.study import sweep
+
+    sys_ = sdpkit.tf([1.0, 0.5], [1.0, 0.2, 4.0, 0.4, 0.1])
+    Ts = np.geomspace(0.02, 0.6, 7)
+    kw = dict(indices=["mse", "max"], t_final=12.0)
+    with warnings.catch_warnings(record=True) as w_here:
+        warnings.simplefilter("always")
+        here = sweep(sys_, ["tustin", "zoh", "ab2", "rk4"], Ts, [{"kind": "step"}, {"kind": "ramp"}], **kw)
+    with warnings.catch_warnings(record=True) as w_fork:
+        warnings.simplefilter("always")
+        forked = sweep(sys_, ["tustin", "zoh", "ab2", "rk4"], Ts, [{"kind": "step"}, {"kind": "ramp"}],
+                       executor="fork", **kw)
+    assert repr(forked.records) == repr(here.records) and repr(forked.orders) == repr(here.orders)  # nan-aware
+    assert forked.notes == here.notes
+    assert [str(w.message) for w in w_fork] == [str(w.message) for w in w_here]
+    assert any(r.flag for r in here.records)  # the unstable AB-2 was flagged (a path with notes)
