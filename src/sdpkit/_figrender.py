@@ -69,7 +69,32 @@ def render_png(fig: Any, dpi: float | None = None) -> bytes:
     kw: dict[str, Any] = {} if _laid_out(fig) else {"bbox_inches": "tight"}
     if dpi is None:
         dpi = fig.dpi if styled else DPI
+    if styled and dpi == fig.dpi and _plain_savefig():
+        return _opaque_png(fig)
     fig.savefig(buf, format="png", dpi=dpi, metadata=_META, **kw)
+    return buf.getvalue()
+
+
+def _plain_savefig() -> bool:
+    """Whether savefig would draw what the canvas draws (no transparency or colours of its own)."""
+    import matplotlib as mpl
+
+    rc = mpl.rcParams
+    return not rc["savefig.transparent"] and rc["savefig.facecolor"] == "auto" and rc["savefig.edgecolor"] == "auto"
+
+
+def _opaque_png(fig: Any) -> bytes:
+    """The figure drawn once at its own resolution, the same pixels as ``savefig``; written
+    as RGB when every pixel is opaque (a quarter less to compress) at zlib level 3: about
+    half savefig's encoding time (RGBA, level 6) for files a few per cent smaller."""
+    import numpy as np
+    from PIL import Image
+
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    img = Image.fromarray(rgba[..., :3]) if bool((rgba[..., 3] == 255).all()) else Image.fromarray(rgba)
+    buf = io.BytesIO()
+    img.save(buf, format="png", compress_level=3, dpi=(fig.dpi, fig.dpi))
     return buf.getvalue()
 
 

@@ -197,3 +197,22 @@ def test_log_tick_labels_are_plain_text():
     axes[0, 0].xaxis.set_major_formatter(FormatStrFormatter("%g"))
     finish(fig2, axes)
     assert isinstance(axes[0, 0].xaxis.get_major_formatter(), FormatStrFormatter)
+
+
+def test_png_has_savefigs_pixels_as_rgb_with_the_resolution():
+    """The PNG of a laid-out figure: exactly savefig's pixels, without the (opaque) alpha."""
+    import io
+
+    from PIL import Image
+
+    for fig in _figs(2).values():
+        png = _figrender.render_png(fig)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=fig.dpi)
+        ours, theirs = Image.open(io.BytesIO(png)), Image.open(buf)
+        assert ours.mode == "RGB" and theirs.mode == "RGBA"
+        assert np.array_equal(np.asarray(ours.convert("RGBA")), np.asarray(theirs))
+        assert ours.info["dpi"] == pytest.approx((fig.dpi, fig.dpi), abs=0.01)
+    fig = _figs(1)["f0"]
+    fig.patch.set_alpha(0.5)  # not opaque: the alpha channel stays
+    assert Image.open(io.BytesIO(_figrender.render_png(fig))).mode == "RGBA"
