@@ -421,6 +421,36 @@ def _period(plan: _Plan, specs, T: float, sigs, idx, t_final, reference_method, 
     return records, diags
 
 
+def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
+                   fork: bool, advance) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
+    """Each period's (records, diagnostics), here in order or (``fork``) over processes
+    forked from this one (:func:`sdpkit._forkmap.fork_map`, one per CPU core), which share
+    this plan: the models a worker builds come back into it, so the report reads them as
+    if the sweep had run here."""
+    def one(k: int):
+        T = Ts[k]
+        recs, ds = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
+        if not fork:
+            return recs, ds
+        return recs, ds, ({key: m for key, m in plan._models.items() if key[1] == T},
+                          {key: c for key, c in plan._ctrl.items() if key[1] == T})
+
+    if not fork:
+        out = []
+        for k in range(len(Ts)):
+            out.append(one(k))
+            advance()
+        return out
+    from ._forkmap import fork_map
+    from .executor import _cpus
+
+    rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, _: advance())
+    for _, _, (models, ctrl) in rows:
+        plan._models.update(models)
+        plan._ctrl.update(ctrl)
+    return [(recs, ds) for recs, ds, _ in rows]
+
+
 @blas_single_threaded
 def _period_task(task) -> dict[str, Any]:
     """One period of a sweep as an executor task (:mod:`sdpkit.executor`): JSON-able records
@@ -463,8 +493,9 @@ def sweep(
     output used that many frames late (a real-time simulator's computation delay, measured
     with the rest); ``phase_at``: a frequency of interest in rad/s whose phase error (and its
     time delay) each record's note reports (see :func:`sdpkit.delays.add_frame_delay`).
-    ``executor``: None (here, in this process) or what :func:`sdpkit.executor.map_tasks`
-    runs the periods on (``"serial"``, ``"processes"``, a ``distributed.Client``, a
+    ``executor``: None (here, in this process), ``"fork"`` (over processes forked from this
+    one, Linux, sharing the sweep's models: what ``sdp run`` uses) or what
+    :func:`sdpkit.executor.map_tasks` runs the periods on (``"serial"``, ``"processes"``, a ``distributed.Client``, a
     scheduler address, a ``concurrent.futures`` executor): one task per period, the same
     records whatever runs them. ``journal`` (a :class:`sdpkit.executor.Journal`) keeps the
     finished periods under ``stage`` so an interrupted sweep resumes.
@@ -503,12 +534,11 @@ def sweep(
 
     diags: list[dg.Diagnostic] = list(dg.check_horizon(max(Ts), t_final))
     records: list[SweepRecord] = []
-    if executor is None:
-        for T in Ts:
-            recs, ds = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
+    if executor is None or executor == "fork":
+        for recs, ds in _local_periods(plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
+                                       executor == "fork", advance):
             records += recs
             diags += ds
-            advance()
     else:
         from .executor import map_tasks
 
