@@ -103,7 +103,7 @@ def plot_arso_history(results: Mapping[str, object], *, states: Sequence[str] | 
             ax.set_ylim(*lim)
         ax.set_xlabel("trial")
         ax.set_ylabel("best J / J at start")
-        ax.set_title(f"{label}: {r.trials} trials, {r.successes} successes", fontsize=8)
+        ax.set_title(f"{label}: {r.trials} trials, {r.successes} success{'' if r.successes == 1 else 'es'}", fontsize=8)
     return finish(fig, axes, title=title)
 
 

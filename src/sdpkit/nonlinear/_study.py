@@ -93,7 +93,7 @@ class ARSOLevel(KeptRun):
         r = self.result
         runs = self.search.runs
         effort = f"{len(runs)} run{'s' if len(runs) > 1 else ''}, {self.search.trials} trials, " \
-                 f"{self.search.successes} successes"
+                 f"{self.search.successes} success{'' if self.search.successes == 1 else 'es'}"
         if self.is_arso_result:
             return f"ARSO-{self.terms} (ARSO result from {self.kept_start}: {r.successes} of {r.trials} trials; {effort})"
         return f"ARSO-{self.terms} = {self.kept_start} (start kept: no trial improved every element; {effort})"

@@ -60,7 +60,7 @@ class OperatorTuning(KeptRun):
         if self.nested:
             return self.levels[-1].label
         if res.successes:
-            return f"ARSO-{self.terms} (ARSO result: {res.successes} successes)"
+            return f"ARSO-{self.terms} (ARSO result: {res.successes} success{'' if res.successes == 1 else 'es'})"
         return f"ARSO-{self.terms} = its start (0 successes)"
 
     def to_dict(self) -> dict[str, Any]:
