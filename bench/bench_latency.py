@@ -63,7 +63,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="only the import and discretize cases")
+    ap.add_argument("--wordlength", action="store_true",
+                    help="only the warm sdp wordlength case, --repeat fresh processes (min/median/max printed)")
     args = ap.parse_args()
+    if args.wordlength:
+        wordlength_only(args.repeat)
+        return
     env = dict(os.environ)
     rows: list[tuple[str, float, float, str]] = []
 
@@ -108,6 +113,20 @@ def main() -> None:
         print(f"{name:<{width}}  {w:8.3f}  {c:8.3f}  {note}")
     print(f"(median of {args.repeat} fresh processes each; cpu = user + system of the child; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+
+
+def wordlength_only(repeat: int) -> None:
+    """The warm ``sdp wordlength`` case alone: ``repeat`` fresh processes after one untimed run."""
+    wl = SDP + ["wordlength", str(ROOT / "examples" / "short_period.toml")]
+    timed(wl)
+    runs = [timed(wl) for _ in range(repeat)]
+    walls, cpus = sorted(w for w, _ in runs), sorted(c for _, c in runs)
+    w, c = statistics.median(walls), statistics.median(cpus)
+    result("latency.wordlength", w, peer="target in seconds (wall)", target="< 2.5", unit="seconds", cpu_s=c)
+    print(f"sdp wordlength short_period.toml (warm), {repeat} fresh processes: wall min {walls[0]:.3f} "
+          f"median {w:.3f} max {walls[-1]:.3f} s; cpu min {cpus[0]:.3f} median {c:.3f} max {cpus[-1]:.3f} s; "
+          f"target < 2.5 s: {'met' if w < 2.5 else 'missed'} (load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

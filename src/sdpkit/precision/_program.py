@@ -286,14 +286,16 @@ class ProgramRows(NamedTuple):
     cs: list[float]
 
 
-def program_rows(m: Any, Ts: Sequence[float], store: Storage, tol: float) -> ProgramRows:
+def program_rows(m: Any, Ts: Sequence[float], store: Storage, tol: float,
+                 arrays: Sequence[MethodArrays] | None = None) -> ProgramRows:
     """The values :func:`program` stores for each step of ``Ts``, stacked; every array is
     rounded in one call. Only for deterministic rounding: the stored values are then
     element-wise roundings, equal to :func:`program`'s one by one (a stochastic stream
-    depends on the order of the values, so stochastic runs use :func:`program`)."""
+    depends on the order of the values, so stochastic runs use :func:`program`).
+    ``arrays``: ``method_arrays(m, T)`` for each step, when the caller has them already."""
     if store.code == K.STOCHASTIC:
         raise ValueError("program_rows is for deterministic rounding modes (stochastic: program)")
-    rows = [method_arrays(m, float(T)) for T in Ts]
+    rows = list(arrays) if arrays is not None else [method_arrays(m, float(T)) for T in Ts]
     a0 = rows[0]
     cs, sc = _stage_codes(a0.tab)
 

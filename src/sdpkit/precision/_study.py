@@ -36,7 +36,7 @@ from ..reference import uniform_states as step_states
 from ..table import Tidy
 from ._errormodel import ErrorModel, characteristic_frequency, error_model
 from ._formats import canonical_rounding, get_format
-from ._program import get_integrator
+from ._program import get_integrator, method_arrays
 from ._program import matrix as _matrix
 from ._simulate import simulate_linear
 from ._studyrun import configuration_errors, run_tasks, stacked_references
@@ -395,15 +395,20 @@ def wordlength_study(
         sim = simulate_linear(A, B, amp, T, N, method=m, format=f, rounding=r, rng=g, startup=startup)
         return error_measure(sim.x, refs[(T, N)], ranges)
 
-    def batch(cfg, Ts, NN, ref, streams):
+    arrays = {m.name: [method_arrays(m, float(T)) for T in hs] for m in meths}  # per method, not per format
+
+    def batch(cfg, Ts, NN, ref, streams, arr=None):
         m, f, r = cfg
         if r == "stochastic":
             return np.array([run(m, f, r, float(T), st) for T, st in zip(Ts, streams)])
-        return configuration_errors(A, B, amp, m, f, r, startup, Ts, NN, ref[0], ref[1], ranges)
+        return configuration_errors(A, B, amp, m, f, r, startup, Ts, NN, ref[0], ref[1], ranges, arr)
 
     # one task per configuration (all its steps), and one per claim case
-    tasks = [(sum(Ns) * _cost(f, r), (lambda cfg=(m, f, r), ci=ci: batch(cfg, hs, Ns, grid_ref, [(ci, j) for j in range(hs.size)])))
-             for ci, (m, f, r) in enumerate(configs)]
+    def grid_task(ci: int, cfg: tuple) -> tuple[float, Any]:
+        job = lambda: batch(cfg, hs, Ns, grid_ref, [(ci, j) for j in range(hs.size)], arrays[cfg[0].name])  # noqa: E731
+        return sum(Ns) * _cost(cfg[1], cfg[2]), job
+
+    tasks = [grid_task(ci, cfg) for ci, cfg in enumerate(configs)]
     for cfg, T, st in claims:
         N = max(1, int(round(t_final / T)))
         tasks.append((N * _cost(cfg[1], cfg[2]), (lambda cfg=cfg, T=T, N=N, st=st: batch(cfg, [T], [N], stacked_references(

@@ -43,12 +43,14 @@ def stacked_references(refs: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarr
 
 def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, fmt: Any, rounding: str,
                          startup: str, Ts: Sequence[float], Ns: Sequence[int], REF: np.ndarray, OFF: np.ndarray,
-                         ranges: np.ndarray) -> np.ndarray:
+                         ranges: np.ndarray, arrays: Sequence[Any] | None = None) -> np.ndarray:
     """``E[j, i]``: the error measure of state i of the step response (amplitude ``amp``)
     simulated with ``method`` in ``fmt``/``rounding`` at step ``Ts[j]`` for ``Ns[j]``
     steps, against the reference rows ``REF[OFF[j]:OFF[j] + Ns[j] + 1]`` and the state
     ``ranges`` (see :func:`~sdpkit.precision._study.error_measure`). Deterministic
-    rounding modes only. A ValueError as ``simulate_linear``'s where it would raise one."""
+    rounding modes only. A ValueError as ``simulate_linear``'s where it would raise one.
+    ``arrays``: the method's ``method_arrays`` at each step (shared by the configurations
+    of one method; computed here when not given)."""
     from ._loop import loops
 
     if rounding_code(rounding) == K.STOCHASTIC:
@@ -61,7 +63,7 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
 
     run = settings(Ts[0])
     ops, store, t_bits, _name, _keys = _emulated(run, None, linear=True)
-    rows = program_rows(run.m, Ts, store, 4.0 * 2.0 ** -t_bits)
+    rows = program_rows(run.m, Ts, store, 4.0 * 2.0 ** -t_bits, arrays)
     P = (store.coef(A), store.coef(B))
     NS = np.array([int(N) for N in Ns], dtype=np.int64)
     size = int(NS.max()) + 1
