@@ -119,13 +119,18 @@ class DiscreteResponse:
 DiscreteResponse.t = _Times()  # type: ignore[assignment]
 
 
+def _user_filters() -> tuple:
+    """The filters of :data:`warnings.filters` now that can decide a UserWarning from here
+    later: those not tied to a module or a line whose category is UserWarning or above (all
+    built-in classes, so the snapshot pickles with the model)."""
+    return tuple(f for f in warnings.filters if f[3] is None and not f[4] and issubclass(UserWarning, f[2]))
+
+
 def _ignored(filters: tuple, text: str) -> bool:
-    """Whether ``filters`` (a snapshot of :data:`warnings.filters`) ignore a UserWarning
-    saying ``text``: the first filter that matches by category and message decides (filters
-    tied to a module or a line are passed over: the warning comes later, from elsewhere)."""
-    for action, msg, cat, mod, lineno in filters:
-        if mod is None and not lineno and issubclass(UserWarning, cat) and (
-                msg is None or (re.match(msg, text, re.I) if isinstance(msg, str) else msg.match(text))):
+    """Whether ``filters`` (from :func:`_user_filters`) ignore a UserWarning saying ``text``:
+    the first whose message matches decides."""
+    for action, msg, _cat, _mod, _lineno in filters:
+        if msg is None or (re.match(msg, text, re.I) if isinstance(msg, str) else msg.match(text)):
             return action == "ignore"
     return False
 
@@ -236,7 +241,7 @@ class DiscreteModel(StateSpaceShape):
             d["_eig"] = eig
             d["_given"] = given
             d["_poles0"] = eig if given is None else _frozen_complex(p)
-            d["_filters"] = tuple(warnings.filters)  # a warning silenced here stays silent at first use
+            d["_filters"] = _user_filters()  # a warning silenced here stays silent at first use
         else:  # MIMO: no zpk to derive; the poles are the eigenvalues of A unless given
             d["_given"] = (z, p, k)
             d["_poles0"] = None
@@ -275,7 +280,6 @@ class DiscreteModel(StateSpaceShape):
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state.pop("_lock", None)  # a fresh one where needed (locks do not pickle)
-        state.pop("_filters", None)  # (elsewhere the filters there decide)
         return state
 
     @property

@@ -162,12 +162,14 @@ def test_the_warning_comes_at_first_use_for_a_model_whose_check_fails(derivation
     np.testing.assert_array_equal(m.freqresp(w), ss_eval(m.A, m.B, m.C, m.D, np.exp(1j * w * T))[0])
     assert not m._fast_path_ok()
     # silenced when it was built: silent at first use too (as the construction's warning was)
+    # (also in a pickled copy: a forked sweep's models come back pickled, underived)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         q = sd.discretize(G, T, "hamming")
+    q2 = pickle.loads(pickle.dumps(q))
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
-        assert not q.derived.reliable
+        assert not q.derived.reliable and not q2.derived.reliable
     assert not _disagrees(rec)
 
 
