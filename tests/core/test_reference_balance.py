@@ -80,6 +80,26 @@ def test_closed_form_references_on_further_seeds(seed):
     assert worst < 1e-11, worst  # measured 4.7e-15 (seed 0), 5.7e-14 (seed 5)
 
 
+def _ss_arbiter_error(S, sig, r, ks) -> float:
+    """Largest error of the reference ``r`` of ``S`` to ``sig`` at the samples ``ks``,
+    relative to its peak, against a 40-digit expm of the augmented matrix
+    ``[[A, B H], [0, F]]`` of that same ss and the sine's generator ``(F, H, w0)``."""
+    mp.mp.dps = 40
+    F, H, w0 = sig.generator()
+    n = S.order
+    M = np.zeros((n + 2, n + 2))
+    M[:n, :n], M[:n, n:], M[n:, n:] = S.A, S.B @ H, F
+    Cz = np.hstack([S.C, S.D @ H])[0]
+    z0 = mp.matrix(np.concatenate([np.zeros(n), w0]).tolist())
+    Mm = mp.matrix(M.tolist())
+    worst = 0.0
+    for k in ks:
+        z = mp.expm(Mm * mp.mpf(float(r.t[k]))) * z0
+        ex = float(sum(mp.mpf(Cz[j]) * z[j] for j in range(n + 2)))
+        worst = max(worst, abs(r.y[k] - ex) / np.max(np.abs(r.y)))
+    return worst
+
+
 def test_user_state_space_reference_through_its_eigenvectors():
     """A user's ss (here the cascade copied into ss()) takes the modal closed form where
     its eigenvectors are well conditioned and the eigensolver's errors (eps |A| kappa_i
@@ -89,7 +109,6 @@ def test_user_state_space_reference_through_its_eigenvectors():
     import warnings
 
     rng = np.random.default_rng(2027)
-    mp.mp.dps = 40
     worst, used = 0.0, 0
     ref_mod = __import__("importlib").import_module("sdpkit.reference")
     for _ in range(4):
@@ -102,17 +121,7 @@ def test_user_state_space_reference_through_its_eigenvectors():
         sig = sd.sine(1.0, float(wmin * rng.uniform(0.5, 2.0)))
         r = sd.reference(S, sig, T=tf / 2000, t_final=tf)
         used += ref_mod._closed_form(S, [sig], r.t) is not None
-        F, H, w0 = sig.generator()
-        n = S.order
-        M = np.zeros((n + 2, n + 2))
-        M[:n, :n], M[:n, n:], M[n:, n:] = S.A, S.B @ H, F
-        Cz = np.hstack([S.C, S.D @ H])[0]
-        z0 = np.concatenate([np.zeros(n), w0])
-        Mm = mp.matrix(M.tolist())
-        for k in np.linspace(0, len(r.t) - 1, 3).astype(int):
-            z = mp.expm(Mm * mp.mpf(float(r.t[k]))) * mp.matrix(z0.tolist())
-            ex = float(sum(mp.mpf(Cz[j]) * z[j] for j in range(n + 2)))
-            worst = max(worst, abs(r.y[k] - ex) / np.max(np.abs(r.y)))
+        worst = max(worst, _ss_arbiter_error(S, sig, r, np.linspace(0, len(r.t) - 1, 3).astype(int)))
     assert used >= 1  # measured 1 of 4 (3 of 4 before the eigenvalue-error bound)
     assert worst < 1e-11, worst  # measured 3.2e-13
 
@@ -151,7 +160,6 @@ def test_user_state_space_with_repeated_close_or_resonant_poles(kind):
     3.8e-9 through it on this seed)."""
     import warnings
 
-    mp.mp.dps = 40
     rng = np.random.default_rng({"repeated": 11, "close": 3, "resonant": 13}[kind])
     A, B, C, w = _hard_user_ss(rng, kind)
     with warnings.catch_warnings():
@@ -160,16 +168,5 @@ def test_user_state_space_with_repeated_close_or_resonant_poles(kind):
     tf = 20.0 / w
     sig = sd.sine(1.0, w if kind == "resonant" else 1.0068 * w)
     r = sd.reference(S, sig, T=tf / 2000, t_final=tf)
-    F, H, w0 = sig.generator()
-    n = S.order
-    M = np.zeros((n + 2, n + 2))
-    M[:n, :n], M[:n, n:], M[n:, n:] = S.A, S.B @ H, F
-    Cz = np.hstack([S.C, S.D @ H])[0]
-    z0 = np.concatenate([np.zeros(n), w0])
-    Mm = mp.matrix(M.tolist())
-    worst = 0.0
-    for k in (len(r.t) // 2, len(r.t) - 1):
-        z = mp.expm(Mm * mp.mpf(float(r.t[k]))) * mp.matrix(z0.tolist())
-        ex = float(sum(mp.mpf(Cz[j]) * z[j] for j in range(n + 2)))
-        worst = max(worst, abs(r.y[k] - ex) / np.max(np.abs(r.y)))
+    worst = _ss_arbiter_error(S, sig, r, (len(r.t) // 2, len(r.t) - 1))
     assert worst < 1e-11, worst
