@@ -422,11 +422,11 @@ def _period(plan: _Plan, specs, T: float, sigs, idx, t_final, reference_method, 
 
 
 def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
-                   fork: bool, advance) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
+                   fork: bool, finished) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
     """Each period's (records, diagnostics), here in order or (``fork``) over processes
     forked from this one (:func:`sdpkit._forkmap.fork_map`, one per CPU core), which share
     this plan: the models a worker builds come back into it, so the report reads them as
-    if the sweep had run here."""
+    if the sweep had run here. ``finished(k, records, diagnostics)`` here as each ends."""
     def one(k: int):
         T = Ts[k]
         recs, ds = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
@@ -439,12 +439,12 @@ def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method,
         out = []
         for k in range(len(Ts)):
             out.append(one(k))
-            advance()
+            finished(k, *out[-1])
         return out
     from ._forkmap import fork_map
     from .executor import _cpus
 
-    rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, _: advance())
+    rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, row: finished(k, row[0], row[1]))
     for _, _, (models, ctrl) in rows:
         plan._models.update(models)
         plan._ctrl.update(ctrl)
@@ -458,10 +458,20 @@ def _period_task(task) -> dict[str, Any]:
     (system, specs, sigs, idx, t_final, reference_method, frame_delay, phase_at), T = task
     plan = _Plan(system)
     specs = [MethodSpec(label, method, options) for label, method, options in specs]
-    recs, diags = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
+    return _period_json(*_period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at))
+
+
+def _period_json(recs: list[SweepRecord], diags: list[dg.Diagnostic]) -> dict[str, Any]:
+    """One period's records and diagnostics in the JSON-able form a task returns and a
+    journal keeps (:func:`_period_from_json` reads it back)."""
     return {"records": [[r.method, r.T, r.input, r.index, r.value, r.stable, r.note, r.channel, r.flag, r.level]
                         for r in recs],
             "diags": [[d.kind, d.message, d.method, d.T, d.subject] for d in diags]}
+
+
+def _period_from_json(res: dict[str, Any]) -> tuple[list[SweepRecord], list[dg.Diagnostic]]:
+    return ([SweepRecord(*r) for r in res["records"]],
+            [dg.Diagnostic(getattr(dg, c), m, meth, T, subj) for c, m, meth, T, subj in res["diags"]])
 
 
 @with_progress
@@ -498,7 +508,7 @@ def sweep(
     :func:`sdpkit.executor.map_tasks` runs the periods on (``"serial"``, ``"processes"``, a ``distributed.Client``, a
     scheduler address, a ``concurrent.futures`` executor): one task per period, the same
     records whatever runs them. ``journal`` (a :class:`sdpkit.executor.Journal`) keeps the
-    finished periods under ``stage`` so an interrupted sweep resumes.
+    finished periods under ``stage`` so an interrupted sweep resumes, whatever runs them.
     """
     plan = _Plan(system)
     specs = method_specs(methods)
@@ -535,10 +545,27 @@ def sweep(
     diags: list[dg.Diagnostic] = list(dg.check_horizon(max(Ts), t_final))
     records: list[SweepRecord] = []
     if executor is None or executor == "fork":
-        for recs, ds in _local_periods(plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
-                                       executor == "fork", advance):
-            records += recs
-            diags += ds
+        # a journal's finished periods are read back; the others run here (or forked) and are
+        # recorded in it as they finish, in the same form map_tasks' tasks record
+        done = journal.done(stage) if journal is not None else {}
+        todo = [k for k in range(len(Ts)) if k not in done]
+        if journal is not None:
+            journal.resumed += len(Ts) - len(todo)
+        for _ in range(len(Ts) - len(todo)):
+            advance()
+
+        def finished(j: int, recs, ds) -> None:
+            if journal is not None:
+                journal.record(stage, todo[j], _period_json(recs, ds))
+            advance()
+
+        ran = _local_periods(plan, specs, [Ts[k] for k in todo], sigs, idx, t_final, reference_method, frame_delay,
+                             phase_at, executor == "fork", finished)
+        per = {k: _period_from_json(done[k]) for k in done if k < len(Ts)}
+        per.update(zip(todo, ran))
+        for k in range(len(Ts)):
+            records += per[k][0]
+            diags += per[k][1]
     else:
         from .executor import map_tasks
 
@@ -547,8 +574,9 @@ def sweep(
         out = map_tasks(_period_task, [(payload, T) for T in Ts], executor=executor, journal=journal, stage=stage,
                         progress=advance)
         for res in out:
-            records += [SweepRecord(*r) for r in res["records"]]
-            diags += [dg.Diagnostic(getattr(dg, c), m, meth, T, subj) for c, m, meth, T, subj in res["diags"]]
+            recs, ds = _period_from_json(res)
+            records += recs
+            diags += ds
 
     relative = any(plan.growth(ch, max(Ts))[0] == "unstable" for ch in plan.channels)
     plan._refs.clear()

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import warnings
 
@@ -114,3 +115,38 @@ def test_sweep_over_forked_periods_equals_the_sweep_here():
     assert forked.notes == here.notes
     assert [str(w.message) for w in w_fork] == [str(w.message) for w in w_here]
     assert any(r.flag for r in here.records)  # the unstable AB-2 was flagged (a path with notes)
+
+
+@pytest.mark.parametrize("executor", [None, "fork"])
+def test_sweep_here_or_forked_journals_its_periods_and_resumes(tmp_path, executor):
+    """`sdp run --resume` on the default executor: a sweep run here or over forked
+    processes records each finished period in the journal; an interrupted sweep, resumed,
+    computes only the missing periods and gives the records of an uninterrupted one."""
+    if executor == "fork" and not can_fork():
+        pytest.skip("fork is Linux only")
+    import numpy as np
+
+    import sdpkit
+    from sdpkit.executor import Journal
+    from sdpkit.study import sweep
+
+    sys_ = sdpkit.tf([1.0, 0.5], [1.0, 0.2, 4.0, 0.4, 0.1])
+    Ts = np.geomspace(0.02, 0.6, 5)
+    args = (sys_, ["tustin", "ab2"], Ts, [{"kind": "step"}])
+    kw = dict(indices=["mse", "max"], t_final=12.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        whole = sweep(*args, **kw)
+        path = tmp_path / "j.jsonl"
+        jr = Journal(path, "fp")
+        sweep(*args, executor=executor, journal=jr, stage="s", **kw)
+        assert sorted(Journal(path, "fp", resume=True).done("s")) == list(range(len(Ts)))
+        # keep the first two periods only: an interrupted run
+        lines = path.read_text().splitlines()
+        kept = [ln for ln in lines[1:] if json.loads(ln)["index"] in (0, 1)]
+        path.write_text("\n".join([lines[0], *kept]) + "\n")
+        again = Journal(path, "fp", resume=True)
+        resumed = sweep(*args, executor=executor, journal=again, stage="s", **kw)
+    assert again.resumed == 2
+    assert repr(resumed.records) == repr(whole.records) and repr(resumed.orders) == repr(whole.orders)
+    assert resumed.notes == whole.notes
