@@ -19,6 +19,7 @@ import hashlib
 import importlib.util
 import os
 import sys
+import threading
 import types
 from pathlib import Path
 
@@ -48,6 +49,9 @@ def source_hash(*texts: str) -> str:
     return h.hexdigest()[:20]
 
 
+_LOCK = threading.RLock()
+
+
 def _write_once(path: Path, text: str) -> None:
     if path.is_file() and path.read_text(encoding="utf-8") == text:
         return
@@ -61,10 +65,18 @@ def generated_module(prefix: str, key: str, source: str, memory_source: str | No
 
     ``memory_source`` (default ``source``) is what runs in memory when caching is off or
     the folder cannot be written (typically the same text with ``cache=False``).
+    Thread-safe: a module is entered in ``sys.modules`` before its body has run, so
+    without the lock a second thread could get it half made (the word-length study's
+    threads both ask for the loop module on a first run).
     """
     name = f"_sdpkit_{prefix}_{key}"
-    if name in sys.modules:
-        return sys.modules[name]
+    with _LOCK:
+        if name in sys.modules:
+            return sys.modules[name]
+        return _load(name, prefix, key, source, memory_source)
+
+
+def _load(name: str, prefix: str, key: str, source: str, memory_source: str | None) -> types.ModuleType:
     folder = cache_dir()
     if folder is not None:
         from ._io import check_private_dir
