@@ -188,41 +188,24 @@ def sim(P, ops, U, Uc, tk, tc, prog, aT, w, sc, n_start, start, k0, n_steps, Xh,
 
 
 @njit(cache=CACHE, nogil=True, error_model="numpy")
-def sim_errors(P, ops, U, Uc, tk, tc, kind, PA, PC, CA, CC, VT, GT, TT, tol, AT, w, sc, n_start, start, NS, REF,
-               OFF, R, E, BAD):
-    """Runs of one configuration over several steps, from rest, in one call (the word-length
-    study): run j is ``sim`` with the program row j (``PA[j]`` ... ``TT[j]``, ``AT[j]``) for
-    ``NS[j]`` steps, and ``E[j, i]`` the error measure of state i: the mean over k >= 1 of
-    ``|x_i(k) - REF[OFF[j] + k, i]|`` (summed in numpy's order for a mean over axis 0),
-    divided by ``R[i]`` (> 0), and +inf where that is not finite. ``BAD[j]``: ``sim``'s
-    return value (-1, or the step where an implicit step did not converge; the run stops
-    there). ``U``, ``Uc``, ``tk``, ``tc`` have at least ``max(NS) + 1`` samples."""
-    n = E.shape[1]
-    H = VT.shape[1]
-    k0 = np.int64(0)  # a typed zero: a literal 0 would compile another specialisation of sim
-    for j in range(NS.size):
-        N = NS[j]
-        prog = (kind, PA[j], PC[j], CA[j], CC[j], VT[j], GT[j], TT[j], tol)
-        Xh = np.zeros((H, n))
-        F = np.zeros((H, n))
-        X = np.empty((N + 1, n))
-        bad = sim(P, ops, U, Uc, tk, tc, prog, AT[j], w, sc, n_start, start, k0, N, Xh, F, X)
-        BAD[j] = bad
-        if bad >= 0:
-            continue
-        o = OFF[j]
-        for i in range(n):
-            if n == 1:  # numpy reduces a single column as a contiguous array: pairwise
-                d = np.empty(N)
-                for k in range(N):
-                    d[k] = abs(X[k + 1, 0] - REF[o + k + 1, 0])
-                s = _pairwise(d, 0, N)
-            else:  # several columns: row by row
-                s = abs(X[1, i] - REF[o + 1, i])
-                for k in range(2, N + 1):
-                    s += abs(X[k, i] - REF[o + k, i])
-            e = (s / N) / R[i]
-            E[j, i] = e if math.isfinite(e) else math.inf
+def run_errors(X, REF, o, R, e):
+    """The word-length study's error measure of one run (any arithmetic: compiled once):
+    ``e[i]`` the mean over k >= 1 of ``|X[k, i] - REF[o + k, i]|`` (summed in numpy's order
+    for a mean over axis 0), divided by ``R[i]`` (> 0), and +inf where that is not finite."""
+    N = X.shape[0] - 1
+    n = X.shape[1]
+    for i in range(n):
+        if n == 1:  # numpy reduces a single column as a contiguous array: pairwise
+            d = np.empty(N)
+            for k in range(N):
+                d[k] = abs(X[k + 1, 0] - REF[o + k + 1, 0])
+            s = _pairwise(d, 0, N)
+        else:  # several columns: row by row
+            s = abs(X[1, i] - REF[o + 1, i])
+            for k in range(2, N + 1):
+                s += abs(X[k, i] - REF[o + k, i])
+        v = (s / N) / R[i]
+        e[i] = v if math.isfinite(v) else math.inf
 
 
 @njit(cache=CACHE, inline="always", error_model="numpy")

@@ -77,12 +77,19 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
     tc = np.zeros((1, size))
     R = np.ascontiguousarray(np.where(ranges > 0, ranges, 1.0), dtype=float)
     E = np.empty((NS.size, n))
-    BAD = np.empty(NS.size, dtype=np.int64)
-    loops().sim_errors(P, ops, U, Uc, tk, tc, rows.kind, rows.PA, rows.PC, rows.CA, rows.CC, rows.VT, rows.GT,
-                       rows.TT, rows.tol, rows.AT, rows.w, rows.sc, run.n_start, run.code, NS, REF, OFF, R, E, BAD)
-    for j in range(NS.size):
-        if BAD[j] >= 0:
-            _converged(int(BAD[j]), settings(Ts[j]))
+    mod = loops()
+    H = rows.VT.shape[1]
+    k0 = 0
+    for j in range(NS.size):  # one compiled call a run (~20 us of dispatch): sim is simulate_linear's own
+        N = int(NS[j])
+        prog = (rows.kind, rows.PA[j], rows.PC[j], rows.CA[j], rows.CC[j], rows.VT[j], rows.GT[j], rows.TT[j], rows.tol)
+        Xh = np.zeros((H, n))
+        F = np.zeros((H, n))
+        X = np.empty((N + 1, n))
+        bad = mod.sim(P, ops, U, Uc, tk, tc, prog, rows.AT[j], rows.w, rows.sc, run.n_start, run.code, k0, N, Xh, F, X)
+        if bad >= 0:
+            _converged(int(bad), settings(Ts[j]))
+        mod.run_errors(X, REF, OFF[j], R, E[j])
     return E
 
 
