@@ -5,6 +5,12 @@
 the template, the rounding kernels and the ops, so numba's cache is reused across
 processes and refreshed whenever any of them changes. :func:`model_loop` rebinds the same
 loop to a user's ``f(x, u, t, ops)`` (compiled in memory, once per function).
+
+The module holds, besides the template's generic ``sim``, one copy of it per method kind
+(``sim_0`` .. ``sim_3``, :func:`sim_for`) with the kind fixed: numba prunes the branches of
+the other kinds before typing them, so a run compiles only the code its method takes
+(the explicit multistep loop, e.g., about 40 % less than the whole loop, once per
+arithmetic). The copies are made from the text of ``sim`` here, so there is one source.
 """
 
 from __future__ import annotations
@@ -27,6 +33,24 @@ def _sources() -> tuple[str, str]:
     return tmpl, deps
 
 
+#: the method kinds of the loop (``prog[0]``, see the template): one copy of ``sim`` each
+KINDS = (0, 1, 2, 3)
+_PROG = "    kind, pa, pc, ca, cc, vT, gT, T, tol = prog\n"
+
+
+def _kind_copies(tmpl: str) -> str:
+    """The text of ``sim_0`` .. ``sim_3``: the template's ``sim`` with ``kind`` a constant."""
+    a = tmpl.index("\ndef sim(")
+    a = tmpl.rindex("\n@njit", 0, a) + 1
+    b = tmpl.index("\n\n\n", a)
+    src = tmpl[a:b]
+    if src.count(_PROG) != 1:  # pragma: no cover - a guard on the template
+        raise AssertionError("the loop template's sim must unpack prog in one line")
+    fixed = "    _kind, pa, pc, ca, cc, vT, gT, T, tol = prog\n    kind = {k}  # this copy's method kind (prog[0])\n"
+    return "".join("\n\n" + src.replace("def sim(", f"def sim_{k}(", 1).replace(_PROG, fixed.format(k=k), 1)
+                   for k in KINDS)
+
+
 @functools.cache
 def loops() -> types.ModuleType:
     """The generated module: ``sim``, ``store_all``, ``_lin_deriv`` (compiled, cached).
@@ -34,6 +58,7 @@ def loops() -> types.ModuleType:
     from .._jitcache import generated_module, source_hash
 
     tmpl, deps = _sources()
+    tmpl = tmpl + _kind_copies(tmpl)
     key = source_hash(tmpl, deps)
     if tmpl.count("CACHE = False") != 1:  # pragma: no cover - a guard on the template
         raise AssertionError("the loop template must set CACHE = False exactly once")
@@ -42,21 +67,26 @@ def loops() -> types.ModuleType:
     return generated_module("prec", key, cached, memory_source=header + tmpl)
 
 
+def sim_for(kind: int) -> Callable:
+    """The compiled loop for a method of ``kind`` (``prog[0]``): ``sim_<kind>``."""
+    return getattr(loops(), f"sim_{int(kind)}")
+
+
 def _adapter(P, x, u, t, ops, out):  # pragma: no cover - compiled
     r = f(x, u, t, ops)  # noqa: F821 - the model function, bound through the globals
     for i in range(out.size):
         out[i] = r[i]
 
 
-def model_loop(fj: Any) -> Callable:
-    """The loop ``sim`` with the derivative of the jitted model ``fj(x, u, t, ops)``."""
-    if fj in _MODEL:
-        return _MODEL[fj]
+def model_loop(fj: Any, kind: int) -> Callable:
+    """The loop for a method of ``kind`` with the derivative of the jitted model ``fj(x, u, t, ops)``."""
+    if (fj, kind) in _MODEL:
+        return _MODEL[(fj, kind)]
     mod = loops()
     deriv = njit(error_model="numpy")(types.FunctionType(_adapter.__code__, {"f": fj}, "_deriv"))
     g = dict(vars(mod))
     g["_deriv"] = deriv
-    py = mod.sim.py_func
+    py = sim_for(kind).py_func
     sim = njit(error_model="numpy")(types.FunctionType(py.__code__, g, "sim"))
-    _MODEL[fj] = sim
+    _MODEL[(fj, kind)] = sim
     return sim

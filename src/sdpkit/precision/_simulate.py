@@ -255,7 +255,7 @@ def _converged(bad: int, run: _Run) -> None:
 
 def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, rng, startup, state, arith):
     """The shared body of simulate_linear / simulate_native; ``arith(run) -> (ops, store, t, name)``."""
-    from ._loop import loops
+    from ._loop import sim_for
 
     A = matrix("A", A)
     n = A.shape[0]
@@ -274,7 +274,7 @@ def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, 
     Xh, F = run.history(x0s if state is None else x0v, prog, ops)
     X = np.empty((N + 1, n))
     tc = np.zeros((1, tk.size))
-    bad = loops().sim((As, Bs), ops, U, Uc, tk, tc, prog, aT, w, sc, run.n_start, run.code, run.k0, N, Xh, F, X)
+    bad = sim_for(prog[0])((As, Bs), ops, U, Uc, tk, tc, prog, aT, w, sc, run.n_start, run.code, run.k0, N, Xh, F, X)
     _converged(bad, run)
     counter = int(ops.state[0]) if hasattr(ops, "state") else 0
     return run.finish(kind, X, Xh, F, counter, keys, name)
@@ -453,7 +453,7 @@ def simulate_model(
     Xh, F = run.history(x0s if state is None else x0v, prog, ops)
     X = np.empty((N + 1, x0v.size))
     loops()  # the shared helpers
-    sim = model_loop(_jit_model(f))
+    sim = model_loop(_jit_model(f), prog[0])
     try:
         bad = sim(np.zeros(1), ops, U, Uc, tks, np.ascontiguousarray(tc), prog, aT, w, sc, run.n_start, run.code,
                   run.k0, N, Xh, F, X)

@@ -51,7 +51,7 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
     rounding modes only. A ValueError as ``simulate_linear``'s where it would raise one.
     ``arrays``: the method's ``method_arrays`` at each step (shared by the configurations
     of one method; computed here when not given)."""
-    from ._loop import loops
+    from ._loop import loops, sim_for
 
     if rounding_code(rounding) == K.STOCHASTIC:
         raise ValueError("configuration_errors is for deterministic rounding (stochastic runs one by one)")
@@ -77,7 +77,8 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
     tc = np.zeros((1, size))
     R = np.ascontiguousarray(np.where(ranges > 0, ranges, 1.0), dtype=float)
     E = np.empty((NS.size, n))
-    mod = loops()
+    sim = sim_for(rows.kind)
+    run_errors = loops().run_errors
     H = rows.VT.shape[1]
     k0 = 0
     for j in range(NS.size):  # one compiled call a run (~20 us of dispatch): sim is simulate_linear's own
@@ -86,10 +87,10 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
         Xh = np.zeros((H, n))
         F = np.zeros((H, n))
         X = np.empty((N + 1, n))
-        bad = mod.sim(P, ops, U, Uc, tk, tc, prog, rows.AT[j], rows.w, rows.sc, run.n_start, run.code, k0, N, Xh, F, X)
+        bad = sim(P, ops, U, Uc, tk, tc, prog, rows.AT[j], rows.w, rows.sc, run.n_start, run.code, k0, N, Xh, F, X)
         if bad >= 0:
             _converged(int(bad), settings(Ts[j]))
-        mod.run_errors(X, REF, OFF[j], R, E[j])
+        run_errors(X, REF, OFF[j], R, E[j])
     return E
 
 
