@@ -80,9 +80,23 @@ def replay(method, fmt, rounding, T, N):
 
 @pytest.mark.parametrize("method", ["euler", "ab2", "rk4"])
 @pytest.mark.parametrize("fmt, rounding", [("binary16", "nearest"), ("sdp23", "zero"), ("binary32", "up"),
-                                           ("sdp47", "down"), ("bfloat16", "nearest")])
+                                           ("sdp47", "down"), ("bfloat16", "nearest"),
+                                           ("binary32", "nearest")])  # the hardware path (NativeOps)
 def test_simulation_is_the_mpfr_replay(method, fmt, rounding):
     T, N = 0.037, 150
     got = simulate_linear(A, B, _u, T, N, method=method, format=fmt, rounding=rounding).x
     ref = replay(method, get_format(fmt), rounding, T, N)
+    assert np.array_equal(got, ref), (np.flatnonzero((got != ref).any(axis=1))[:5], np.abs(got - ref).max())
+
+
+@pytest.mark.parametrize("method", ["euler", "ab2", "rk4"])
+def test_native_float32_simulation_is_the_mpfr_replay(method):
+    """simulate_native's compiled type for both dtypes (NativeOps, float32 by a field) against
+    MPFR at 24 bits. (Not at 53 bits: the replay's constants, T * (1/6) for T / 6 and the like,
+    are the loop's only when the format is shorter than a double.)"""
+    from sdpkit.precision import simulate_native
+
+    T, N = 0.037, 150
+    got = simulate_native(A, B, _u, T, N, method=method, dtype=np.float32).x
+    ref = replay(method, get_format("binary32"), "nearest", T, N)
     assert np.array_equal(got, ref), (np.flatnonzero((got != ref).any(axis=1))[:5], np.abs(got - ref).max())

@@ -4,6 +4,8 @@ Rounding a float64 result to t > 26 bits would be a double rounding, wrong whene
 float64 result lands on a t-bit tie (about 2**(t-53) of random cases): these tests are
 built to hit those cases, and the ties themselves."""
 
+import math
+
 import numpy as np
 import pytest
 from precision_helpers import mpfr_op, same
@@ -123,3 +125,47 @@ def test_stochastic_add_frequencies_and_seeds():
     p = (r > 1).mean()
     assert abs(p - 0.3) < 5 * np.sqrt(0.21 / n)
     assert np.array_equal(f.mul(x * 1.1, y, "stochastic", rng=5), f.mul(x * 1.1, y, "stochastic", rng=5))
+
+
+def test_native_ops_one_type_for_both_dtypes():
+    """NativeOps (the linear loop's hardware arithmetic, float32 or float64 by a run-time
+    field) against numpy's IEEE float32 / float64 operations, compiled and from Python, on
+    seeded operands of every magnitude (subnormal results, overflow, signed zeros)."""
+    from numba import njit
+
+    from sdpkit.precision._ops import NativeOps, NativeOps32, NativeOps64
+
+    @njit
+    def every_op(o, a, b, out):
+        for i in range(a.size):
+            x, y = a[i], b[i]
+            out[i, 0] = o.add(x, y)
+            out[i, 1] = o.sub(x, y)
+            out[i, 2] = o.mul(x, y)
+            out[i, 3] = o.div(x, y)
+            out[i, 4] = o.sqrt(abs(x))
+            out[i, 5] = o.store(x * 1.0000001)
+            out[i, 6] = o.sin(x)
+            out[i, 7] = o.atan2(x, y)
+            out[i, 8] = o.neg(x)
+
+    rng = np.random.default_rng(17)
+    n = 400
+    for f32, dt, peer in ((1, np.float32, NativeOps32()), (0, np.float64, NativeOps64())):
+        info = np.finfo(dt)
+        mag = 10.0 ** rng.uniform(np.log10(info.tiny) - 2, np.log10(info.max), n)
+        a = (np.sign(rng.standard_normal(n)) * mag).astype(dt).astype(float)
+        b = (np.sign(rng.standard_normal(n)) * 10.0 ** rng.uniform(-3, 3, n)).astype(dt).astype(float)
+        a[:4] = [0.0, -0.0, float(info.max), float(info.tiny)]
+        out = np.empty((n, 9))
+        with np.errstate(all="ignore"):
+            every_op(NativeOps(f32), a, b, out)
+            A, B = a.astype(dt), b.astype(dt)
+            want = np.stack([A + B, A - B, A * B, A / B, np.sqrt(np.abs(A)), (a * 1.0000001).astype(dt),
+                             np.array([math.sin(v) for v in a]).astype(dt),  # libm's, as numba's
+                             np.array([math.atan2(v, w) for v, w in zip(a, b)]).astype(dt), -A], axis=1).astype(float)
+        assert np.array_equal(out.view(np.int64), want.view(np.int64)), f32
+        o = NativeOps(f32)  # the Python methods are NativeOps32's / NativeOps64's
+        for i in range(0, n, 37):
+            assert o.add(a[i], b[i]) == peer.add(a[i], b[i]) == out[i, 0]
+            assert o.sqrt(abs(a[i])) == peer.sqrt(abs(a[i]))

@@ -117,7 +117,10 @@ def test_operator_family_orders_and_constants():
         get_integrator("milne-bashforth")
 
 
-@pytest.mark.parametrize("method, order", [("euler", 1), ("ab2", 2), ("ab3", 3), ("rk4", 4)])
+# one method of each kind of the loop (its own compiled copy, sim_0 .. sim_3): explicit
+# multistep, PECE (milne, hamming), implicit (trapezoid, am3), Runge-Kutta
+@pytest.mark.parametrize("method, order", [("euler", 1), ("ab2", 2), ("ab3", 3), ("rk4", 4), ("milne", 4),
+                                           ("hamming", 4), ("trapezoid", 2), ("am3", 3), ("rk3", 3)])
 def test_observed_order_in_binary64(method, order):
     errs = []
     for T in (0.02, 0.01):

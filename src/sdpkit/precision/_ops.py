@@ -46,7 +46,8 @@ from numba.extending import overload_method
 
 from . import _kernels as K
 
-__all__ = ["EmulatedOps", "EmulatedNearest", "EmulatedZero", "EmulatedUp", "EmulatedDown", "NativeOps32", "NativeOps64",
+__all__ = ["EmulatedOps", "EmulatedNearest", "EmulatedZero", "EmulatedUp", "EmulatedDown", "NativeOps", "NativeOps32",
+           "NativeOps64",
            "emulated_ops", "native_ops", "seed_state"]
 
 _UNARY = ("sin", "cos", "tan", "exp", "log", "tanh", "atan")
@@ -106,6 +107,14 @@ class NativeOps64(NamedTuple):
     """Plain float64 arithmetic."""
 
     float64: int = 1
+
+
+class NativeOps(NamedTuple):
+    """Native float32 (``f32 = 1``) or float64 (``f32 = 0``) arithmetic, the dtype a run-time
+    field: the same results as :class:`NativeOps32` / :class:`NativeOps64`, one compiled
+    type for both (the linear loop's hardware path: one loop compiled instead of two)."""
+
+    f32: int
 
 
 # ---------------------------------------------------------------- compiled operations
@@ -189,6 +198,41 @@ def _f32(x):
     return np.float64(np.float32(x))
 
 
+# NativeOps: the dtype a run-time flag (one branch an operation, in small functions that
+# LLVM inlines into the loop; numba types each once, not once a call site)
+@njit(error_model="numpy")
+def _n_store(f32, a):
+    return np.float64(np.float32(a)) if f32 else a
+
+
+@njit(error_model="numpy")
+def _n_add(f32, a, b):
+    return np.float64(np.float32(a) + np.float32(b)) if f32 else a + b
+
+
+@njit(error_model="numpy")
+def _n_sub(f32, a, b):
+    return np.float64(np.float32(a) - np.float32(b)) if f32 else a - b
+
+
+@njit(error_model="numpy")
+def _n_mul(f32, a, b):
+    return np.float64(np.float32(a) * np.float32(b)) if f32 else a * b
+
+
+@njit(error_model="numpy")
+def _n_div(f32, a, b):
+    return np.float64(np.float32(a) / np.float32(b)) if f32 else a / b
+
+
+@njit(error_model="numpy")
+def _n_sqrt(f32, a):
+    return np.float64(np.sqrt(np.float32(a))) if f32 else math.sqrt(a)
+
+
+_NATIVE = {"add": _n_add, "sub": _n_sub, "mul": _n_mul, "div": _n_div}
+
+
 _BINARY = {
     "add": (lambda a, b: a + b),
     "sub": (lambda a, b: a - b),
@@ -203,7 +247,7 @@ def _kind(o) -> str | None:
     cls = o.instance_class
     if cls in _MODE_BY_CLASS:
         return "m"
-    return {EmulatedOps: "e", NativeOps32: "32", NativeOps64: "64"}.get(cls)
+    return {EmulatedOps: "e", NativeOps32: "32", NativeOps64: "64", NativeOps: "n"}.get(cls)
 
 
 _MODE_BY_CLASS = {cls: mode for mode, cls in _MODE_CLASS.items()}
@@ -228,6 +272,9 @@ def _impl_binary(name: str):
                 return fn(o, np.float64(a), np.float64(b))
 
             return impl
+        if kind == "n":  # float32 or float64 by the run-time field (a call LLVM inlines)
+            fn_n = _NATIVE[name]
+            return lambda o, a, b: fn_n(o.f32, np.float64(a), np.float64(b))
         if kind == "32":
             if name == "add":
                 return lambda o, a, b: np.float64(np.float32(a) + np.float32(b))
@@ -256,6 +303,8 @@ for _name in _BINARY:
 
 def _ol_store(o, a):
     kind = _kind(o)
+    if kind == "n":
+        return lambda o, a: _n_store(o.f32, np.float64(a))
     if kind == "m":
         fs = _mode_fn(o, "store")
         return lambda o, a: fs(np.float64(a), o.t, o.emin, o.emax, o.subnormals, o.sat)
@@ -270,6 +319,8 @@ def _ol_store(o, a):
 
 def _ol_sqrt(o, a):
     kind = _kind(o)
+    if kind == "n":
+        return lambda o, a: _n_sqrt(o.f32, np.float64(a))
     if kind == "m":
         fq = _mode_fn(o, "sqrt")
         return lambda o, a: fq(np.float64(a), o.t, o.emin, o.emax, o.subnormals, o.sat)
@@ -299,6 +350,8 @@ def _ol_func(fname: str):
 
     def ol(o, a):
         kind = _kind(o)
+        if kind == "n":
+            return lambda o, a: _n_store(o.f32, fn(a))
         if kind == "64":
             return lambda o, a: fn(a)
         if kind is not None:
@@ -313,6 +366,8 @@ def _ol_func2(fname: str):
 
     def ol(o, a, b):
         kind = _kind(o)
+        if kind == "n":
+            return lambda o, a, b: _n_store(o.f32, fn(a, b))
         if kind == "64":
             return lambda o, a, b: fn(a, b)
         if kind is not None:
@@ -369,6 +424,12 @@ def _py_methods() -> None:
     for cls in (EmulatedOps, NativeOps32, NativeOps64):
         cls.neg = lambda self, a: -float(a)  # type: ignore[attr-defined]
         cls.abs = lambda self, a: abs(float(a))  # type: ignore[attr-defined]
+
+    def native(nm):  # NativeOps: NativeOps32's or NativeOps64's method by the field
+        return lambda self, *args: getattr(NativeOps32() if self.f32 else NativeOps64(), nm)(*args)
+
+    for nm in ("store", *_BINARY, "sqrt", *_UNARY, "atan2", "pow", "neg", "abs"):
+        setattr(NativeOps, nm, native(nm))
 
 
 _py_methods()

@@ -281,9 +281,9 @@ def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, 
 
 
 def _emulated(run: _Run, rng: Any, linear: bool = False):
-    from ._ops import NativeOps32, NativeOps64, mode_ops
+    from ._ops import NativeOps, mode_ops
 
-    _HARDWARE = {(24, -126, 127, 1, 0): NativeOps32, (53, -1022, 1023, 1, 0): NativeOps64}
+    _HARDWARE = {(24, -126, 127, 1, 0): 1, (53, -1022, 1023, 1, 0): 0}  # NativeOps' f32
 
     fmt = get_format(run.format)
     code = rounding_code(run.rounding)
@@ -294,20 +294,20 @@ def _emulated(run: _Run, rng: Any, linear: bool = False):
     if linear and code == K.NEAREST and tuple(fmt.params) in _HARDWARE:
         # every operand of the linear loop is a stored format value, and the hardware's
         # correctly rounded float32/float64 operations are this format's: the same bits
-        ops_hw = _HARDWARE[tuple(fmt.params)]()
+        ops_hw = NativeOps(_HARDWARE[tuple(fmt.params)])
         return ops_hw, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
     ops = mode_ops(fmt.params, code, np.array([keys[2]], dtype=np.uint64))
     return ops, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
 
 
 def _native(run: _Run, dt: np.dtype):
-    from ._ops import NativeOps32, NativeOps64
+    from ._ops import NativeOps
 
     name = f"native-{dt.name}"
     if run.state is not None and name != run.state.format:
         raise ValueError(f"dtype {dt.name} differs from the state's {run.state.format!r}")
     run.keys(None, False)
-    ops = NativeOps32() if dt == np.dtype(np.float32) else NativeOps64()
+    ops = NativeOps(int(dt == np.dtype(np.float32)))  # one compiled type for both dtypes
     t_bits = 24 if dt == np.dtype(np.float32) else 53
     return ops, Storage(None, 0, (0, 0), dtype=dt), t_bits, name, (0, 0, 0)
 
