@@ -268,7 +268,7 @@ def _stage_codes(tab: Any) -> tuple[list[float], np.ndarray]:
 
 
 class ProgramRows(NamedTuple):
-    """:func:`program` for several steps at once, one row per step (``sim_errors``' layout):
+    """:func:`program` for several steps at once, one row per step (the study's layout):
     ``PA[j]`` ... ``TT[j]`` and ``AT[j]`` are row j's stored ``pa`` ... ``T`` and ``aT``."""
 
     kind: int

@@ -6,10 +6,10 @@ runs differ only in the stored program, so :func:`configuration_errors` stores t
 program of every step at once (:func:`~sdpkit.precision._program.program_rows`: the
 same element-wise roundings as :func:`~sdpkit.precision._program.program`), takes the
 arithmetic, the storage and the input samples exactly as
-:func:`~sdpkit.precision.simulate_linear` does for a step input, and hands all the runs
-to ``sim_errors`` of the compiled loop module, which runs the same loop ``sim`` and
-forms the error measure of :func:`~sdpkit.precision._study.error_measure` in compiled
-code (the same sums in the same order). So the numbers are those of ``simulate_linear``
+:func:`~sdpkit.precision.simulate_linear` does for a step input, runs the compiled loop
+of ``simulate_linear`` itself (one call a step, a few microseconds of dispatch) and forms
+the error measure of :func:`~sdpkit.precision._study.error_measure` in compiled code
+(``run_errors``: the same sums in the same order, one compilation for every arithmetic). So the numbers are those of ``simulate_linear``
 + ``error_measure`` run by run, bit for bit (tests/precision/test_precision_studyrun.py),
 without ~1 ms of Python a run. Stochastic rounding keeps the run-by-run path (its random
 streams are keyed by each run).
