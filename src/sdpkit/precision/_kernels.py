@@ -42,6 +42,9 @@ UP = 2
 DOWN = 3
 STOCHASTIC = 4
 
+#: a typed zero for the calls of round_core: a literal 0 would compile another copy of it
+#: (numba specialises a callee on literal arguments; three copies cost ~2.5 s on a first run)
+_Z = np.int64(0)
 _TWO53 = 9007199254740992.0
 _SPLIT = 134217729.0  # 2**27 + 1, Dekker's splitter for 53-bit doubles
 
@@ -231,7 +234,7 @@ def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
     """Round one double to the format (NaN, infinities and zeros pass unchanged)."""
     if x != x or x == 0.0 or math.isinf(x):
         return x
-    return round_core(x, 0, 0, t, emin, emax, sub, sat, mode, r63)
+    return round_core(x, _Z, _Z, t, emin, emax, sub, sat, mode, r63)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -406,7 +409,7 @@ def _settle(s, d, t, emin, emax, sub, sat, mode, r63):
             if (a2 >> 52) > emax + 1023:
                 return _overflow(u < 0, t, emax, sat, mode)
             return _from_bits(a2 | (u & _SIGN))
-    return round_core(s, d, 0, t, emin, emax, sub, sat, mode, r63)
+    return round_core(s, d, _Z, t, emin, emax, sub, sat, mode, r63)
 
 
 @njit(cache=True, error_model="numpy")
@@ -518,7 +521,7 @@ def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
             ob[i] = u
         else:
             r = rnd[i] if mode == STOCHASTIC else int64(0)
-            ob[i] = _bits(round_core(_from_bits(u), 0, 0, t, emin, emax, sub, sat, mode, r))
+            ob[i] = _bits(round_core(_from_bits(u), _Z, _Z, t, emin, emax, sub, sat, mode, r))
 
 
 @njit(cache=True, error_model="numpy")
