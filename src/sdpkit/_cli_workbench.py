@@ -349,10 +349,12 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         tasks are journaled so --resume continues an interrupted run."""
         import json
         import os
+        import sys
 
-        import matplotlib
-
-        matplotlib.use("Agg")
+        if "matplotlib" in sys.modules:  # figures are written to files: no display backend
+            sys.modules["matplotlib"].use("Agg")
+        else:  # imported later, while the sweep's forked workers run (sweep's meanwhile)
+            os.environ["MPLBACKEND"] = "Agg"
         from .project import run_project
 
         overrides = None

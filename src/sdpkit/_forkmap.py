@@ -7,6 +7,9 @@ too, takes the next index from a shared counter until none is left, so a slow it
 not hold up a fixed share. With ``warm=True`` and more items than processes, item 0 runs
 here before the fork, so what its first run loads lazily (numba's compiled kernels from
 the disk cache, fonts) is loaded once and inherited instead of once per process.
+``meanwhile()`` runs here once the workers are forked, before this process takes items:
+work the caller needs next that does not depend on the items (the report imports
+matplotlib while a sweep's periods run), so the workers take the items meanwhile.
 
 What the caller sees does not depend on where an item ran: the results come back in
 index order, the warnings an item raised are raised again here after the work, in index
@@ -104,13 +107,19 @@ def _worker(fn: Callable[[int], Any], take: Callable[[], int], fd: int,
 
 
 def fork_map(fn: Callable[[int], Any], n: int, jobs: int, *, warm: bool = False,
-             done: Callable[[int, Any], None] | None = None, init: Callable[[], None] | None = None) -> list[Any]:
+             done: Callable[[int, Any], None] | None = None, init: Callable[[], None] | None = None,
+             meanwhile: Callable[[], Any] | None = None) -> list[Any]:
     """``[fn(k) for k in range(n)]`` over ``jobs`` processes (this one and ``jobs - 1``
-    forked workers); see the module text. ``init()`` runs first in each forked worker."""
+    forked workers); see the module text. ``init()`` runs first in each forked worker;
+    ``meanwhile()`` here after the fork (without one: before the items)."""
     if n <= 0:
+        if meanwhile is not None:
+            meanwhile()
         return []
     jobs = min(int(jobs), n)
     if jobs <= 1 or not can_fork():
+        if meanwhile is not None:
+            meanwhile()
         results = []
         for k in range(n):
             results.append(fn(k))
@@ -143,6 +152,9 @@ def fork_map(fn: Callable[[int], Any], n: int, jobs: int, *, warm: bool = False,
                         os._exit(code)
                 os.close(wfd)
                 procs.append((pid, rfd))
+        if meanwhile is not None:
+            meanwhile()
+        if start < n:
             while (k := take()) >= 0:
                 outs[k] = _run(fn, k)
                 if not outs[k][0]:

@@ -44,7 +44,7 @@ from .diagnostics import SdpkitWarning
 from .errors import ConfigError
 from .metrics import frequency_errors, step_info
 from .reference import reference
-from .report import Answer, FigureItem, Section, Table
+from .report import Answer, FigureItem, Section, Table, prepare_figures
 from .signals import Sine, signal_from_spec, step
 from .study import TOTAL, check_method_options, method_specs, sweep
 
@@ -158,7 +158,7 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
             res = sweep(obj, st["specs"], st["periods"], st["inputs"], indices=st["indices"], t_final=st["t_final"],
                         reference_method=st["reference"], progress=ctx.progress,
                         frame_delay=st["frame_delay"], phase_at=st["frequency"], executor=ctx.executor,
-                        journal=ctx.journal, stage="study.sweep")
+                        journal=ctx.journal, stage="study.sweep", meanwhile=partial(prepare_figures, "sdpkit.plots"))
             recm = res.recommend(st["budget"]) if st["budget"] is not None else None
             T_resp = st["response_period"] or max(res.periods)
             T_list = st["listing_period"] or T_resp

@@ -422,7 +422,7 @@ def _period(plan: _Plan, specs, T: float, sigs, idx, t_final, reference_method, 
 
 
 def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
-                   fork: bool, finished) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
+                   fork: bool, finished, meanwhile=None) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
     """Each period's (records, diagnostics), here in order or (``fork``) over processes
     forked from this one (:func:`sdpkit._forkmap.fork_map`, one per CPU core), which share
     this plan: the models a worker builds come back into it, so the report reads them as
@@ -436,6 +436,8 @@ def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method,
                           {key: c for key, c in plan._ctrl.items() if key[1] == T})
 
     if not fork:
+        if meanwhile is not None:
+            meanwhile()
         out = []
         for k in range(len(Ts)):
             out.append(one(k))
@@ -444,7 +446,8 @@ def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method,
     from ._forkmap import fork_map
     from .executor import _cpus
 
-    rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, row: finished(k, row[0], row[1]))
+    rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, row: finished(k, row[0], row[1]),
+                    meanwhile=meanwhile)
     for _, _, (models, ctrl) in rows:
         plan._models.update(models)
         plan._ctrl.update(ctrl)
@@ -491,6 +494,7 @@ def sweep(
     executor: Any = None,
     journal: Any = None,
     stage: str = "sweep",
+    meanwhile: Any = None,
 ) -> SweepResult:
     """Error indices of every method at every period for every input.
 
@@ -509,6 +513,8 @@ def sweep(
     scheduler address, a ``concurrent.futures`` executor): one task per period, the same
     records whatever runs them. ``journal`` (a :class:`sdpkit.executor.Journal`) keeps the
     finished periods under ``stage`` so an interrupted sweep resumes, whatever runs them.
+    ``meanwhile()``: work of the caller's that does not need the sweep, run once here while
+    forked workers run periods (``"fork"``), else before the periods.
     """
     plan = _Plan(system)
     specs = method_specs(methods)
@@ -560,7 +566,7 @@ def sweep(
             advance()
 
         ran = _local_periods(plan, specs, [Ts[k] for k in todo], sigs, idx, t_final, reference_method, frame_delay,
-                             phase_at, executor == "fork", finished)
+                             phase_at, executor == "fork", finished, meanwhile)
         per = {k: _period_from_json(done[k]) for k in done if k < len(Ts)}
         per.update(zip(todo, ran))
         for k in range(len(Ts)):
@@ -569,6 +575,8 @@ def sweep(
     else:
         from .executor import map_tasks
 
+        if meanwhile is not None:
+            meanwhile()
         payload = (system, tuple((s.label, s.method, dict(s.options)) for s in specs), tuple(sigs), tuple(idx),
                    t_final, reference_method, frame_delay, phase_at)
         out = map_tasks(_period_task, [(payload, T) for T in Ts], executor=executor, journal=journal, stage=stage,

@@ -21,8 +21,15 @@ class _Odd(Exception):
 
 @pytest.mark.parametrize("jobs", [1, 3])
 def test_results_in_order_and_done_for_every_item(jobs):
+    import time
+
     seen = []
-    out = fork_map(lambda k: (k * k, os.getpid()), 17, jobs, warm=True, done=lambda k, v: seen.append((k, v[0])))
+
+    def fn(k):
+        time.sleep(0.01)  # long enough for a worker to start before this process takes every item
+        return k * k, os.getpid()
+
+    out = fork_map(fn, 17, jobs, warm=True, done=lambda k, v: seen.append((k, v[0])))
     assert [v for v, _ in out] == [k * k for k in range(17)]
     assert sorted(seen) == [(k, k * k) for k in range(17)]
     if jobs > 1 and can_fork():
@@ -150,3 +157,66 @@ def test_sweep_here_or_forked_journals_its_periods_and_resumes(tmp_path, executo
     assert again.resumed == 2
     assert repr(resumed.records) == repr(whole.records) and repr(resumed.orders) == repr(whole.orders)
     assert resumed.notes == whole.notes
+
+
+@needs_fork
+def test_meanwhile_runs_here_once_while_the_workers_take_the_items():
+    """``meanwhile()`` runs in this process after the fork: the forked worker takes the
+    items meanwhile (here it takes every item but the warm one before ``meanwhile`` returns)."""
+    import time
+    from multiprocessing import Value
+
+    finished = Value("l", 0)
+    calls = []
+
+    def fn(k):
+        with finished.get_lock():
+            finished.value += 1
+        return k, os.getpid()
+
+    def meanwhile():
+        calls.append(os.getpid())
+        t0 = time.monotonic()
+        while finished.value < 8 and time.monotonic() - t0 < 30:  # items 1..7 by the worker, item 0 here
+            time.sleep(0.005)
+        calls.append(finished.value)
+
+    out = fork_map(fn, 8, 2, warm=True, meanwhile=meanwhile)
+    assert [k for k, _ in out] == list(range(8))
+    assert calls == [os.getpid(), 8]  # once, here, and the worker finished the items meanwhile
+    assert out[0][1] == os.getpid() and {p for _, p in out[1:]} == {out[1][1]} != {os.getpid()}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_meanwhile_runs_once_without_a_fork_and_its_error_stops_the_workers(jobs):
+    calls = []
+    assert fork_map(lambda k: k, 0, jobs, meanwhile=lambda: calls.append("empty")) == []
+    assert fork_map(lambda k: k, 5, 1, meanwhile=lambda: calls.append("serial")) == list(range(5))
+    assert calls == ["empty", "serial"]
+
+    def bad():
+        raise KeyError("meanwhile failed")
+
+    with pytest.raises(KeyError, match="meanwhile failed"):
+        fork_map(lambda k: k, 6, jobs, meanwhile=bad)
+    if can_fork():
+        with pytest.raises(ChildProcessError):
+            os.waitpid(-1, os.WNOHANG)  # no worker left behind
+
+
+@pytest.mark.parametrize("executor", [None, "fork"])
+def test_sweep_meanwhile_runs_once_and_changes_nothing(executor):
+    if executor == "fork" and not can_fork():
+        pytest.skip("fork is Linux only")
+    import sdpkit
+    from sdpkit.study import sweep
+
+    sys_ = sdpkit.tf([1.0, 0.5], [1.0, 0.2, 4.0, 0.4, 0.1])
+    args = (sys_, ["tustin", "zoh"], [0.05, 0.1, 0.2], [{"kind": "step"}])
+    calls = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = sweep(*args, t_final=6.0)
+        hooked = sweep(*args, t_final=6.0, executor=executor, meanwhile=lambda: calls.append(os.getpid()))
+    assert calls == [os.getpid()]
+    assert repr(hooked.records) == repr(plain.records)

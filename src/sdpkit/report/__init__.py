@@ -179,6 +179,26 @@ def render_html(title: str, sections: Sequence[Section], pngs: Mapping[str, byte
     return render_page(title, sections, pngs, meta=meta, specs=specs, plotly_js=plotly_js)
 
 
+def prepare_figures(*modules: str) -> None:
+    """Import what rendering a report's figures needs (matplotlib's Agg canvas, the figure
+    style and renderer, the plotly spec writer, the page) and ``modules`` (the figure
+    builders), and read plotly.js: for a caller to run while other work runs (a sweep's
+    ``meanwhile``), so the forked render processes inherit it all. Draws nothing; a module
+    that does not import is left to the real use to report."""
+    import importlib
+
+    for name in ("matplotlib.backends.backend_agg", "sdpkit._figstyle", "sdpkit._figrender", "sdpkit.report._plotly",
+                 "sdpkit.report._html", *modules):
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            return
+    from ._plotly import plotly_js, plotly_missing
+
+    if plotly_missing() is None:
+        plotly_js()
+
+
 def figure_specs(sections: Sequence[Section]) -> tuple[dict[str, str] | None, str | None]:
     """(figure name -> plotly spec JSON, plotly.js source), or (None, None) without plotly."""
     from ._plotly import figure_spec, plotly_js, plotly_missing, spec_json
