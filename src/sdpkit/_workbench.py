@@ -158,7 +158,8 @@ def project_section(table: Mapping[str, Any], ctx) -> list[Section]:
             res = sweep(obj, st["specs"], st["periods"], st["inputs"], indices=st["indices"], t_final=st["t_final"],
                         reference_method=st["reference"], progress=ctx.progress,
                         frame_delay=st["frame_delay"], phase_at=st["frequency"], executor=ctx.executor,
-                        journal=ctx.journal, stage="study.sweep", meanwhile=partial(prepare_figures, "sdpkit.plots"))
+                        journal=ctx.journal, stage="study.sweep", meanwhile=partial(prepare_figures, "sdpkit.plots"),
+                        derive=True)
             recm = res.recommend(st["budget"]) if st["budget"] is not None else None
             T_resp = st["response_period"] or max(res.periods)
             T_list = st["listing_period"] or T_resp

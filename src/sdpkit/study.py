@@ -422,7 +422,7 @@ def _period(plan: _Plan, specs, T: float, sigs, idx, t_final, reference_method, 
 
 
 def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method, frame_delay, phase_at,
-                   fork: bool, finished, meanwhile=None) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
+                   fork: bool, finished, meanwhile=None, derive=False) -> list[tuple[list[SweepRecord], list[dg.Diagnostic]]]:
     """Each period's (records, diagnostics), here in order or (``fork``) over processes
     forked from this one (:func:`sdpkit._forkmap.fork_map`, one per CPU core), which share
     this plan: the models a worker builds come back into it, so the report reads them as
@@ -432,18 +432,15 @@ def _local_periods(plan: _Plan, specs, Ts, sigs, idx, t_final, reference_method,
         recs, ds = _period(plan, specs, T, sigs, idx, t_final, reference_method, frame_delay, phase_at)
         if not fork:
             return recs, ds
-        return recs, ds, ({key: m for key, m in plan._models.items() if key[1] == T},
-                          {key: c for key, c in plan._ctrl.items() if key[1] == T})
+        models = {key: m for key, m in plan._models.items() if key[1] == T}
+        for m in models.values() if derive else ():
+            m.derived  # noqa: B018 - derived and checked here, in the worker that built it (silent: built so)
+        return recs, ds, (models, {key: c for key, c in plan._ctrl.items() if key[1] == T})
+
+    from ._forkmap import fork_map
 
     if not fork:
-        if meanwhile is not None:
-            meanwhile()
-        out = []
-        for k in range(len(Ts)):
-            out.append(one(k))
-            finished(k, *out[-1])
-        return out
-    from ._forkmap import fork_map
+        return fork_map(one, len(Ts), 1, done=lambda k, row: finished(k, *row), meanwhile=meanwhile)
     from .executor import _cpus
 
     rows = fork_map(one, len(Ts), _cpus(), warm=True, done=lambda k, row: finished(k, row[0], row[1]),
@@ -495,6 +492,7 @@ def sweep(
     journal: Any = None,
     stage: str = "sweep",
     meanwhile: Any = None,
+    derive: bool = False,
 ) -> SweepResult:
     """Error indices of every method at every period for every input.
 
@@ -514,7 +512,8 @@ def sweep(
     records whatever runs them. ``journal`` (a :class:`sdpkit.executor.Journal`) keeps the
     finished periods under ``stage`` so an interrupted sweep resumes, whatever runs them.
     ``meanwhile()``: work of the caller's that does not need the sweep, run once here while
-    forked workers run periods (``"fork"``), else before the periods.
+    forked workers run periods (``"fork"``), else before the periods. ``derive``: with
+    ``"fork"``, each model's zpk is derived by the worker that built it (for a caller that reads them all).
     """
     plan = _Plan(system)
     specs = method_specs(methods)
@@ -566,7 +565,7 @@ def sweep(
             advance()
 
         ran = _local_periods(plan, specs, [Ts[k] for k in todo], sigs, idx, t_final, reference_method, frame_delay,
-                             phase_at, executor == "fork", finished, meanwhile)
+                             phase_at, executor == "fork", finished, meanwhile, derive)
         per = {k: _period_from_json(done[k]) for k in done if k < len(Ts)}
         per.update(zip(todo, ran))
         for k in range(len(Ts)):
@@ -575,8 +574,7 @@ def sweep(
     else:
         from .executor import map_tasks
 
-        if meanwhile is not None:
-            meanwhile()
+        meanwhile() if meanwhile is not None else None
         payload = (system, tuple((s.label, s.method, dict(s.options)) for s in specs), tuple(sigs), tuple(idx),
                    t_final, reference_method, frame_delay, phase_at)
         out = map_tasks(_period_task, [(payload, T) for T in Ts], executor=executor, journal=journal, stage=stage,

@@ -220,3 +220,30 @@ def test_sweep_meanwhile_runs_once_and_changes_nothing(executor):
         hooked = sweep(*args, t_final=6.0, executor=executor, meanwhile=lambda: calls.append(os.getpid()))
     assert calls == [os.getpid()]
     assert repr(hooked.records) == repr(plain.records)
+
+
+@needs_fork
+def test_sweep_derive_derives_every_model_in_its_worker_bit_for_bit():
+    """``derive=True`` (what the report asks for): the models come back from the forked
+    workers derived, with the zeros, poles, gain and check a model derived here has, and no
+    warning (the sweep builds its models where warnings are silenced)."""
+    import numpy as np
+
+    import sdpkit
+    from sdpkit.study import sweep
+
+    sys_ = sdpkit.tf([1.0, 0.5], [1.0, 0.2, 4.0, 0.4, 0.1])
+    args = (sys_, ["tustin", "zoh", "ab2", "rk4", "sage-ls"], np.geomspace(0.02, 0.6, 6), [{"kind": "step"}])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        lazy = sweep(*args, t_final=12.0, executor="fork")
+        eager = sweep(*args, t_final=12.0, executor="fork", derive=True)
+    assert repr(eager.records) == repr(lazy.records)
+    assert [str(w.message) for w in caught[len(caught) // 2:]] == [str(w.message) for w in caught[:len(caught) // 2]]
+    assert set(eager._plan._models) == set(lazy._plan._models) and len(lazy._plan._models) == 30
+    for key, m in eager._plan._models.items():
+        here = lazy._plan._models[key]
+        assert "_zpk" in m.__dict__ and "_zpk" not in here.__dict__  # derived there / not yet here
+        for name in ("zeros", "poles"):
+            assert np.array_equal(getattr(m, name), getattr(here, name)), (key, name)
+        assert m.gain == here.gain and repr(m.derived) == repr(here.derived)
