@@ -188,20 +188,34 @@ def test_meanwhile_runs_here_once_while_the_workers_take_the_items():
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_meanwhile_runs_once_without_a_fork_and_its_error_stops_the_workers(jobs):
+def test_meanwhile_runs_once_without_a_fork_and_its_error_stops_the_workers(jobs, tmp_path):
+    import time
+
     calls = []
     assert fork_map(lambda k: k, 0, jobs, meanwhile=lambda: calls.append("empty")) == []
     assert fork_map(lambda k: k, 5, 1, meanwhile=lambda: calls.append("serial")) == list(range(5))
     assert calls == ["empty", "serial"]
+    pids = tmp_path / "pids"
+
+    def slow(k):
+        with open(pids, "a") as f:
+            f.write(f"{os.getpid()}\n")
+        time.sleep(0.5)
+        return k
 
     def bad():
+        t0 = time.monotonic()
+        while jobs > 1 and can_fork() and not pids.exists() and time.monotonic() - t0 < 30:
+            time.sleep(0.01)  # a worker has started
         raise KeyError("meanwhile failed")
 
     with pytest.raises(KeyError, match="meanwhile failed"):
-        fork_map(lambda k: k, 6, jobs, meanwhile=bad)
-    if can_fork():
-        with pytest.raises(ChildProcessError):
-            os.waitpid(-1, os.WNOHANG)  # no worker left behind
+        fork_map(slow, 6, jobs, meanwhile=bad)
+    workers = {int(p) for p in pids.read_text().split()} - {os.getpid()} if pids.exists() else set()
+    assert len(workers) == (1 if jobs > 1 and can_fork() else 0)
+    for pid in workers:  # stopped and reaped, not left running
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
 
 
 @pytest.mark.parametrize("executor", [None, "fork"])
