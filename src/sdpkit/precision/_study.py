@@ -28,6 +28,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._blas import single_threaded_blas
 from .._progress import with_progress
 from .._repr import notebook_repr
 from .._validate import check_size
@@ -366,26 +367,32 @@ def wordlength_study(
         for case, what in ((cl_fast, "fast"), (cl_slow, "slow")):
             check_size(t_final / case.T, MAX_STEPS, f"claim.{what}: the steps t_final / T")
 
-    w_c = characteristic_frequency(A)
-    with np.errstate(over="ignore", invalid="ignore"):
-        fine = step_states(A, B, amp, t_final / 4000, 4000)
-        ranges = fine.max(axis=0) - fine.min(axis=0)
-    if not (np.all(np.isfinite(fine)) and np.all(np.isfinite(ranges))):
+    Ns = [max(1, int(round(t_final / float(T)))) for T in hs]
+    claims = [] if cl_fast is None else [
+        ((get_integrator(c.method), get_format(c.format), c.rounding), c.T, (10**6, i))
+        for i, c in enumerate((cl_fast, cl_slow))]
+    import scipy.linalg  # noqa: F401 - loaded before the limit below, so that it covers scipy's own BLAS
+
+    # ~50 expm of (n+m)-square matrices: ~8 ms each on two OpenBLAS threads of a loaded
+    # 2-core machine, ~50 us on one (the same results: tested byte for byte)
+    with single_threaded_blas():
+        w_c = characteristic_frequency(A)
+        with np.errstate(over="ignore", invalid="ignore"):
+            fine = step_states(A, B, amp, t_final / 4000, 4000)
+            ranges = fine.max(axis=0) - fine.min(axis=0)
+        finite = bool(np.all(np.isfinite(fine)) and np.all(np.isfinite(ranges)))
+        # the exact references, each (T, N) once (shared by every configuration)
+        refs: dict[tuple[float, int], np.ndarray] = {}
+        for T, N in [*zip(map(float, hs), Ns), *((T, max(1, int(round(t_final / T)))) for _, T, _ in claims)]:
+            if finite and (T, N) not in refs:
+                refs[(T, N)] = step_states(A, B, amp, T, N)
+    if not finite:
         raise InputError(f"amplitude = {amp:g}: the exact response overflows floating point over t_final = "
                          f"{t_final:g} s; use a moderate amplitude (the errors are relative to each state's range)")
 
     configs = [(m, f, r) for m in meths for f in fmts for r in rnds]
     total = len(configs) * hs.size + (2 if cl_fast else 0)
     advance = progress("word-length study", total) if progress else (lambda n=1: None)
-    Ns = [max(1, int(round(t_final / float(T)))) for T in hs]
-    claims = [] if cl_fast is None else [
-        ((get_integrator(c.method), get_format(c.format), c.rounding), c.T, (10**6, i))
-        for i, c in enumerate((cl_fast, cl_slow))]
-    # the exact references, each (T, N) once (shared by every configuration)
-    refs: dict[tuple[float, int], np.ndarray] = {}
-    for T, N in [*zip(map(float, hs), Ns), *((T, max(1, int(round(t_final / T)))) for _, T, _ in claims)]:
-        if (T, N) not in refs:
-            refs[(T, N)] = step_states(A, B, amp, T, N)
     grid_ref = stacked_references([refs[(float(T), N)] for T, N in zip(hs, Ns)])
 
     def run(m, f, r, T: float, stream: Sequence[int]) -> np.ndarray:
