@@ -169,3 +169,38 @@ def test_native_ops_one_type_for_both_dtypes():
         for i in range(0, n, 37):
             assert o.add(a[i], b[i]) == peer.add(a[i], b[i]) == out[i, 0]
             assert o.sqrt(abs(a[i])) == peer.sqrt(abs(a[i]))
+
+
+@pytest.mark.parametrize("fmt", [*FORMATS, custom_format(11, emax=15, subnormals=False), get_format("bfloat16")],
+                         ids=lambda f: f"t{f.t}_{f.emin}_{f.emax}_{int(f.subnormals)}")
+@pytest.mark.parametrize("rounding", ["nearest", "zero", "up", "down"])
+def test_exact_results_against_mpfr(fmt, rounding):
+    """The kernels' shortcut for exact results (a product by zero or by a power of two, a sum
+    whose TwoSum error is zero) against MPFR: format values and arbitrary doubles, products
+    pushed into the format's subnormals, below them and past its overflow threshold, signed
+    zeros, infinities and NaN."""
+    rng = np.random.default_rng(fmt.t * 11 + len(rounding))
+    n = 700
+    x = np.concatenate([_operands(rng, fmt, n, min(fmt.emax, 60)),   # format values
+                        rng.standard_normal(n // 2) * 10.0 ** rng.uniform(-30, 30, n // 2)])  # any doubles
+    m = x.size
+    k = rng.integers(-fmt.t - 8, 9, m)  # powers of two, many carrying products out of the range
+    k[: m // 3] = rng.integers(fmt.emin - fmt.t - 4, fmt.emax + 4, m // 3) - np.floor(
+        np.log2(np.abs(x[: m // 3]) + 1e-300)).astype(int)
+    p2 = np.ldexp(rng.choice([-1.0, 1.0], m), np.clip(k, -1074, 1023))
+    p2[:8] = [1.0, -1.0, 0.5, 2.0, 0.0, -0.0, np.inf, -np.inf]
+    x[8:12] = [0.0, -0.0, np.inf, np.nan]
+    mul_a, mul_b = np.concatenate([x, p2, x]), np.concatenate([p2, x, np.where(np.arange(m) % 2, 0.0, -0.0)])
+    # sums: x + 0, 0 + x, x + (-x), and sums of format values of related magnitudes (many exact)
+    zeros = np.where(np.arange(m) % 2, 0.0, -0.0)
+    with np.errstate(all="ignore"):
+        y = fmt.round(x * rng.integers(-3, 4, m) * 0.25)
+    add_a = np.concatenate([x, zeros, x, fmt.round(x)])
+    add_b = np.concatenate([zeros, x, -x, y])
+    with np.errstate(all="ignore"):
+        for op, (a, b) in {"mul": (mul_a, mul_b), "add": (add_a, add_b), "sub": (add_a, -add_b)}.items():
+            got = getattr(fmt, op)(a, b, rounding)
+            ref = mpfr_op(fmt, rounding, op, a, b)
+            ok = same(got, ref)
+            assert ok.all(), (f"{op}: {(~ok).sum()} of {ok.size} differ; a={a[~ok][:3]}, b={b[~ok][:3]}, "
+                              f"got={got[~ok][:3]}, mpfr={ref[~ok][:3]}")

@@ -374,6 +374,23 @@ def _fast(s, t, emin, emax, sat, mode):
     return ok, (r if ok else s)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _on_grid(s, t, emin, emax, mode):
+    """``s`` a format value in a normal binade of the format, mode not stochastic: then an
+    exact result ``s`` rounds to ``s`` in every mode (what the slow paths return for it)."""
+    a = _bits(s) & _ABS
+    ef = a >> 52
+    return (mode != STOCHASTIC and ef != 0 and ef >= emin + 1023 and ef <= emax + 1023
+            and (a & ((int64(1) << (53 - t)) - 1)) == 0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pow2(x):
+    """``x`` a normal power of two (its products are exact unless they leave the normal doubles)."""
+    b = _bits(x)
+    return (b & _FRAC) == 0 and ((b >> 52) & 0x7FF) != 0
+
+
 @njit(cache=True, error_model="numpy")
 def _settle(s, d, t, emin, emax, sub, sat, mode, r63):
     """Round ``s + tail`` with ``s = RN64(s + tail)`` and ``d`` the tail's direction (as in
@@ -428,6 +445,10 @@ def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     ok, v = _fast(s, t, emin, emax, sat, mode)
     if ok:
         return v
+    if _on_grid(s, t, emin, emax, mode):  # directed modes: exact sums on the grid (x + 0, ...)
+        bb = s - a
+        if (a - (s - bb)) + (b - bb) == 0.0:  # TwoSum's error: s is exact
+            return s
     return _add_slow(a, b, s, t, emin, emax, sub, sat, mode, r63)
 
 
@@ -447,6 +468,10 @@ def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     ok, v = _fast(p, t, emin, emax, sat, mode)
     if ok:
         return v
+    if a == 0.0 or b == 0.0:  # an exact zero (or NaN for 0 * inf): the slow path returns p
+        return p
+    if (_pow2(a) or _pow2(b)) and _on_grid(p, t, emin, emax, mode):  # x * 1.0 and the like: exact
+        return p
     return _mul_slow(a, b, p, t, emin, emax, sub, sat, mode, r63)
 
 
