@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import io
 import os
-from typing import Any, Callable, Mapping
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Mapping
 
 __all__ = ["render_png", "render_pngs", "render_figures", "render_jobs", "build_figure", "DPI"]
 
@@ -114,12 +115,59 @@ Result = tuple[bytes, Any]
 
 def _render_one(name: str, obj: Any, dpi: float | None, extract: Extract | None) -> Result:
     try:
-        fig = build_figure(obj)
-        png = render_png(fig, dpi)
-        extra = extract(name, fig) if extract is not None else None
+        with shared_text_metrics():
+            fig = build_figure(obj)
+            png = render_png(fig, dpi)
+            extra = extract(name, fig) if extract is not None else None
     except Exception as exc:
         raise RuntimeError(f"figure {name!r} failed to render: {type(exc).__name__}: {exc}") from exc
     return png, extra
+
+
+#: text metrics of Agg renderers: rc settings -> (text, font, math, dpi) -> (width, height, descent)
+_METRICS: dict[tuple, dict[tuple, tuple]] = {}
+_METRICS_MAX = 50_000
+
+
+@contextmanager
+def shared_text_metrics() -> Iterator[None]:
+    """Inside: the size of a text on an Agg canvas is measured once per process, not once per
+    canvas. matplotlib caches text metrics per renderer; a figure from
+    :func:`sdpkit._figstyle.finish` is measured at one size and drawn at another (a new
+    renderer), so every label was measured twice, and the same tick labels again in every
+    figure. The metrics of RendererAgg depend only on the text, the font properties, math
+    or not, the resolution and the font/text/mathtext settings, which key the cache (the
+    settings read once, here), so the figures are the same to the pixel. Other renderers,
+    and matplotlib without the private hook, are left as they are."""
+    import matplotlib as mpl
+    import matplotlib.text as mtext
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    original = getattr(mtext, "_get_text_metrics_with_cache", None)
+    if original is None or getattr(original, "_sdp_shared", False):  # not this matplotlib, or already inside
+        yield
+        return
+    rc = tuple((k, repr(v)) for k, v in sorted(mpl.rcParams.items()) if k.startswith(("font.", "text.", "mathtext.")))
+    if sum(len(c) for c in _METRICS.values()) > _METRICS_MAX:
+        _METRICS.clear()
+    cache = _METRICS.setdefault(rc, {})
+
+    def metrics(renderer: Any, text: str, fontprop: Any, ismath: Any, dpi: float) -> Any:
+        if type(renderer) is not RendererAgg:
+            return original(renderer, text, fontprop, ismath, dpi)
+        prop = fontprop.copy()  # FontProperties is mutable: the key keeps a copy (as matplotlib's cache does)
+        key = (text, prop, ismath, dpi, renderer.dpi)
+        got = cache.get(key)
+        if got is None:
+            got = cache[key] = renderer.get_text_width_height_descent(text, prop, ismath)
+        return got
+
+    metrics._sdp_shared = True  # type: ignore[attr-defined]
+    mtext._get_text_metrics_with_cache = metrics
+    try:
+        yield
+    finally:
+        mtext._get_text_metrics_with_cache = original
 
 
 def _fresh_fonts() -> None:  # pragma: no cover - in the child

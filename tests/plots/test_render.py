@@ -216,3 +216,54 @@ def test_png_has_savefigs_pixels_as_rgb_with_the_resolution():
     fig = _figs(1)["f0"]
     fig.patch.set_alpha(0.5)  # not opaque: the alpha channel stays
     assert Image.open(io.BytesIO(_figrender.render_png(fig))).mode == "RGBA"
+
+
+def _builders(n=4):
+    """Builders of figures with mathtext, log ticks, legends, footnotes and a second font size."""
+    def build(k):
+        rng = np.random.default_rng(100 + k)
+        fig, axes = new_figure(2, 1, sharex=k % 2 == 0)
+        for j in range(4 + k):
+            axes[0, 0].plot(np.arange(40), rng.normal(size=40).cumsum(), label=f"series {j} ({k})")
+        axes[1, 0].loglog(10 ** np.linspace(-3, 1, 40), 10 ** rng.uniform(-12 + k, 1, 40), marker="o")
+        axes[1, 0].set_ylabel(r"$\sigma^2$ (math)" if k % 2 else "plain label")
+        axes[0, 0].text(0.5, 0.5, f"note {k}", fontsize=6 + k, transform=axes[0, 0].transAxes)
+        return finish(fig, axes, title=f"figure {k}", footnotes=[f"footnote of figure {k}"])
+
+    return {f"g{k}": (lambda k=k: build(k)) for k in range(n)}
+
+
+def test_shared_text_metrics_give_the_same_pngs_and_measure_each_text_once(monkeypatch):
+    """Text metrics shared across Agg canvases (the figure measured at one size, drawn at
+    another; the same tick labels in every figure): byte-identical PNGs, fewer measurements,
+    matplotlib's own hook restored after, and a change of the font settings is a new key."""
+    import matplotlib as mpl
+    import matplotlib.text as mtext
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    calls = []
+    measure = RendererAgg.get_text_width_height_descent
+
+    def counted(self, s, prop, ismath):
+        calls.append(s)
+        return measure(self, s, prop, ismath)
+
+    monkeypatch.setattr(RendererAgg, "get_text_width_height_descent", counted)
+    hook = mtext._get_text_metrics_with_cache
+    builders = _builders()
+    plain = {}
+    for name, b in builders.items():
+        plain[name] = _figrender.render_png(b())
+    n_plain = len(calls)
+    calls.clear()
+    _figrender._METRICS.clear()
+    shared = {name: _figrender._render_one(name, b, None, None)[0] for name, b in builders.items()}
+    assert shared == plain
+    assert mtext._get_text_metrics_with_cache is hook
+    assert len(calls) < 0.6 * n_plain
+    # other font settings, the same font properties: a new key (measured again), not the cache's sizes
+    with mpl.rc_context({"font.sans-serif": ["DejaVu Serif"]}):
+        calls.clear()
+        serif = _figrender._render_one("g1", builders["g1"], None, None)[0]
+        assert calls
+        assert serif == _figrender.render_png(builders["g1"]()) != plain["g1"]
