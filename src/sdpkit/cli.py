@@ -177,7 +177,26 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``sdp`` program."""
+    """Entry point of the ``sdp`` program (``argv`` None: the command line, and the process
+    ends after; see :func:`_program_end`)."""
+    try:
+        return _main(argv)
+    finally:
+        if argv is None:
+            _program_end()
+
+
+def _program_end() -> None:
+    """The program is about to exit: move every object into the collector's permanent
+    generation (``gc.freeze``), so the exit does not first walk the ~170,000 objects a
+    report run leaves (0.3-0.5 s) to free cycles the exit frees anyway. atexit handlers,
+    thread joins and module teardown run as usual."""
+    import gc
+
+    gc.freeze()
+
+
+def _main(argv: list[str] | None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     command = args[0] if args and not args[0].startswith("-") else None
     app = _register_plugins(command)
