@@ -178,12 +178,28 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sdp`` program (``argv`` None: the command line, and the process
-    ends after; see :func:`_program_end`)."""
+    ends after; see :func:`_program_start` and :func:`_program_end`)."""
+    if argv is None:
+        _program_start()
     try:
         return _main(argv)
     finally:
         if argv is None:
             _program_end()
+
+
+#: the collector's thresholds of the sdp program (Python's are 700, 10, 10)
+GC_THRESHOLDS = (10_000, 50, 20)
+
+
+def _program_start() -> None:
+    """The program's process (and its forked workers): young collections every 10,000
+    allocations instead of 700, full ones rarer. A report run allocates millions of short-lived
+    objects and keeps ~170,000; with Python's thresholds the collector ran ~490 times,
+    0.25-0.3 s of the main process's CPU, now ~35 times, 0.07-0.09 s. Cycles are still freed."""
+    import gc
+
+    gc.set_threshold(*GC_THRESHOLDS)
 
 
 def _program_end() -> None:

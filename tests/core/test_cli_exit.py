@@ -1,5 +1,6 @@
-"""The ``sdp`` program's end (sdpkit.cli.main with argv None): gc.freeze() so the exit does
-not walk every object the run left; in-process calls with an argv are left alone."""
+"""The ``sdp`` program (sdpkit.cli.main with argv None): the collector's thresholds raised at
+the start, gc.freeze() at the end so the exit does not walk every object the run left;
+in-process calls with an argv are left alone."""
 
 from __future__ import annotations
 
@@ -10,17 +11,18 @@ import sys
 from sdpkit import cli
 
 
-def test_program_end_freezes_only_as_the_program(monkeypatch, capsys):
+def test_program_gc_settings_only_as_the_program(monkeypatch, capsys):
     calls = []
     monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    monkeypatch.setattr(gc, "set_threshold", lambda *t: calls.append(t))
     assert cli.main(["--version"]) == 0
-    assert calls == []  # called from Python with an argv: the process goes on
+    assert calls == []  # called from Python with an argv: the process goes on as it was
     monkeypatch.setattr(sys, "argv", ["sdp", "--version"])
     assert cli.main() == 0
-    assert calls == ["freeze"]
+    assert calls == [cli.GC_THRESHOLDS, "freeze"]
     monkeypatch.setattr(sys, "argv", ["sdp", "--no-such-option"])
     assert cli.main() == 2  # the exit code of a user error is kept
-    assert calls == ["freeze", "freeze"]
+    assert calls == [cli.GC_THRESHOLDS, "freeze"] * 2
     assert "sdp (sdpkit)" in capsys.readouterr().out
 
 
