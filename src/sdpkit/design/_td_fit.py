@@ -156,21 +156,35 @@ def _difference_basis(nzf: int) -> np.ndarray:
     return M
 
 
-def _free_regressors(c: Cascade, poles: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Columns ``(1 - q^-1)^i Nfix(q^-1) / D(q^-1) u``, ``i = 0..NZ'``: the response of
-    the free numerator ``(1 - x)^i`` in the difference basis (well conditioned, unlike
-    the shifts ``q^-i``), each by second-order sections."""
-    nzf = c.n_free_zeros
+def _regressor_sections(c: Cascade, poles: np.ndarray) -> list[np.ndarray | None]:
+    """The second-order sections of ``(1 - x)^i Nfix(x) / D(x)``, ``i = 0..NZ'`` (None: the
+    identity, no zeros and no poles): the same for every input, so computed once."""
     fz = list(np.asarray(c.fixed_zeros, complex)) + [1.0 + 0j] * max(-c.integrators, 0)
-    V = np.empty((len(u), nzf + 1))
-    uu = np.ascontiguousarray(u, dtype=float)
-    for i in range(nzf + 1):
+    out: list[np.ndarray | None] = []
+    for i in range(c.n_free_zeros + 1):
         zs = np.array(fz + [1.0 + 0j] * i, complex)
         if len(zs) == 0 and len(poles) == 0:
+            out.append(None)
+        else:
+            out.append(np.ascontiguousarray(zpk2sos_nearest(zs, np.asarray(poles, complex), 1.0)))
+    return out
+
+
+def _free_regressors(c: Cascade, poles: np.ndarray, u: np.ndarray,
+                     sections: list[np.ndarray | None] | None = None) -> np.ndarray:
+    """Columns ``(1 - q^-1)^i Nfix(q^-1) / D(q^-1) u``, ``i = 0..NZ'``: the response of
+    the free numerator ``(1 - x)^i`` in the difference basis (well conditioned, unlike
+    the shifts ``q^-i``), each by second-order sections (``sections``: those of
+    :func:`_regressor_sections`, computed here when not given)."""
+    if sections is None:
+        sections = _regressor_sections(c, poles)
+    V = np.empty((len(u), len(sections)))
+    uu = np.ascontiguousarray(u, dtype=float)
+    for i, sos in enumerate(sections):
+        if sos is None:
             V[:, i] = uu
             continue
-        sos = zpk2sos_nearest(zs, np.asarray(poles, complex), 1.0)
-        v, bad = kernels.sos_filter(np.ascontiguousarray(sos), uu)
+        v, bad = kernels.sos_filter(sos, uu)
         if bad >= 0:
             raise ValueError("the fixed denominator makes the design regressors overflow over this horizon "
                              "(poles far outside the unit circle); shorten t_final")
@@ -182,7 +196,8 @@ def _numerator_problem(c: Cascade, theta: np.ndarray, data: _Data):
     """``(P, r, eq, M)``: for the denominator of ``theta`` the scaled error is
     ``P gamma - r``, the gain rule ``eq = (g, S)`` and the free numerator ``M gamma``."""
     poles = c.roots(theta)[1]
-    P = np.vstack([s * _free_regressors(c, poles, u) for u, s in zip(data.u, data.scale)])
+    sections = _regressor_sections(c, poles)
+    P = np.vstack([s * _free_regressors(c, poles, u, sections) for u, s in zip(data.u, data.scale)])
     M = _difference_basis(c.n_free_zeros)
     row = _gain_row(c, theta)
     eq = None if row is None else (row[0] @ M, row[1])
