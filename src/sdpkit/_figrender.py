@@ -163,11 +163,11 @@ def shared_text_metrics() -> Iterator[None]:
         return got
 
     metrics._sdp_shared = True  # type: ignore[attr-defined]
-    mtext._get_text_metrics_with_cache = metrics
+    setattr(mtext, "_get_text_metrics_with_cache", metrics)  # noqa: B010 - a private hook of matplotlib.text
     try:
         yield
     finally:
-        mtext._get_text_metrics_with_cache = original
+        setattr(mtext, "_get_text_metrics_with_cache", original)  # noqa: B010
 
 
 def _fresh_fonts() -> None:  # pragma: no cover - in the child
