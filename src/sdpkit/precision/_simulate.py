@@ -255,7 +255,7 @@ def _converged(bad: int, run: _Run) -> None:
 
 def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, rng, startup, state, arith):
     """The shared body of simulate_linear / simulate_native; ``arith(run) -> (ops, store, t, name)``."""
-    from ._loop import loops
+    from ._loop import sim_for
 
     A = matrix("A", A)
     n = A.shape[0]
@@ -274,16 +274,16 @@ def _linear(kind, A, B, u, T, n_steps, t_final, x0, method, fmt_name, rounding, 
     Xh, F = run.history(x0s if state is None else x0v, prog, ops)
     X = np.empty((N + 1, n))
     tc = np.zeros((1, tk.size))
-    bad = loops().sim((As, Bs), ops, U, Uc, tk, tc, prog, aT, w, sc, run.n_start, run.code, run.k0, N, Xh, F, X)
+    bad = sim_for(prog[0])((As, Bs), ops, U, Uc, tk, tc, prog, aT, w, sc, run.n_start, run.code, run.k0, N, Xh, F, X)
     _converged(bad, run)
     counter = int(ops.state[0]) if hasattr(ops, "state") else 0
     return run.finish(kind, X, Xh, F, counter, keys, name)
 
 
 def _emulated(run: _Run, rng: Any, linear: bool = False):
-    from ._ops import NativeOps32, NativeOps64, mode_ops
+    from ._ops import NativeOps, mode_ops
 
-    _HARDWARE = {(24, -126, 127, 1, 0): NativeOps32, (53, -1022, 1023, 1, 0): NativeOps64}
+    _HARDWARE = {(24, -126, 127, 1, 0): 1, (53, -1022, 1023, 1, 0): 0}  # NativeOps' f32
 
     fmt = get_format(run.format)
     code = rounding_code(run.rounding)
@@ -294,20 +294,20 @@ def _emulated(run: _Run, rng: Any, linear: bool = False):
     if linear and code == K.NEAREST and tuple(fmt.params) in _HARDWARE:
         # every operand of the linear loop is a stored format value, and the hardware's
         # correctly rounded float32/float64 operations are this format's: the same bits
-        ops_hw = _HARDWARE[tuple(fmt.params)]()
+        ops_hw = NativeOps(_HARDWARE[tuple(fmt.params)])
         return ops_hw, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
     ops = mode_ops(fmt.params, code, np.array([keys[2]], dtype=np.uint64))
     return ops, Storage(fmt.params, code, keys[:2]), int(t), fmt.name, keys
 
 
 def _native(run: _Run, dt: np.dtype):
-    from ._ops import NativeOps32, NativeOps64
+    from ._ops import NativeOps
 
     name = f"native-{dt.name}"
     if run.state is not None and name != run.state.format:
         raise ValueError(f"dtype {dt.name} differs from the state's {run.state.format!r}")
     run.keys(None, False)
-    ops = NativeOps32() if dt == np.dtype(np.float32) else NativeOps64()
+    ops = NativeOps(int(dt == np.dtype(np.float32)))  # one compiled type for both dtypes
     t_bits = 24 if dt == np.dtype(np.float32) else 53
     return ops, Storage(None, 0, (0, 0), dtype=dt), t_bits, name, (0, 0, 0)
 
@@ -453,7 +453,7 @@ def simulate_model(
     Xh, F = run.history(x0s if state is None else x0v, prog, ops)
     X = np.empty((N + 1, x0v.size))
     loops()  # the shared helpers
-    sim = model_loop(_jit_model(f))
+    sim = model_loop(_jit_model(f), prog[0])
     try:
         bad = sim(np.zeros(1), ops, U, Uc, tks, np.ascontiguousarray(tc), prog, aT, w, sc, run.n_start, run.code,
                   run.k0, N, Xh, F, X)

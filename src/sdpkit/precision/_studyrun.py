@@ -6,10 +6,10 @@ runs differ only in the stored program, so :func:`configuration_errors` stores t
 program of every step at once (:func:`~sdpkit.precision._program.program_rows`: the
 same element-wise roundings as :func:`~sdpkit.precision._program.program`), takes the
 arithmetic, the storage and the input samples exactly as
-:func:`~sdpkit.precision.simulate_linear` does for a step input, and hands all the runs
-to ``sim_errors`` of the compiled loop module, which runs the same loop ``sim`` and
-forms the error measure of :func:`~sdpkit.precision._study.error_measure` in compiled
-code (the same sums in the same order). So the numbers are those of ``simulate_linear``
+:func:`~sdpkit.precision.simulate_linear` does for a step input, runs the compiled loop
+of ``simulate_linear`` itself (one call a step, a few microseconds of dispatch) and forms
+the error measure of :func:`~sdpkit.precision._study.error_measure` in compiled code
+(``run_errors``: the same sums in the same order, one compilation for every arithmetic). So the numbers are those of ``simulate_linear``
 + ``error_measure`` run by run, bit for bit (tests/precision/test_precision_studyrun.py),
 without ~1 ms of Python a run. Stochastic rounding keeps the run-by-run path (its random
 streams are keyed by each run).
@@ -51,7 +51,7 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
     rounding modes only. A ValueError as ``simulate_linear``'s where it would raise one.
     ``arrays``: the method's ``method_arrays`` at each step (shared by the configurations
     of one method; computed here when not given)."""
-    from ._loop import loops
+    from ._loop import loops, sim_for
 
     if rounding_code(rounding) == K.STOCHASTIC:
         raise ValueError("configuration_errors is for deterministic rounding (stochastic runs one by one)")
@@ -77,12 +77,20 @@ def configuration_errors(A: np.ndarray, B: np.ndarray, amp: float, method: Any, 
     tc = np.zeros((1, size))
     R = np.ascontiguousarray(np.where(ranges > 0, ranges, 1.0), dtype=float)
     E = np.empty((NS.size, n))
-    BAD = np.empty(NS.size, dtype=np.int64)
-    loops().sim_errors(P, ops, U, Uc, tk, tc, rows.kind, rows.PA, rows.PC, rows.CA, rows.CC, rows.VT, rows.GT,
-                       rows.TT, rows.tol, rows.AT, rows.w, rows.sc, run.n_start, run.code, NS, REF, OFF, R, E, BAD)
-    for j in range(NS.size):
-        if BAD[j] >= 0:
-            _converged(int(BAD[j]), settings(Ts[j]))
+    sim = sim_for(rows.kind)
+    run_errors = loops().run_errors
+    H = rows.VT.shape[1]
+    k0 = 0
+    for j in range(NS.size):  # one compiled call a run (~20 us of dispatch): sim is simulate_linear's own
+        N = int(NS[j])
+        prog = (rows.kind, rows.PA[j], rows.PC[j], rows.CA[j], rows.CC[j], rows.VT[j], rows.GT[j], rows.TT[j], rows.tol)
+        Xh = np.zeros((H, n))
+        F = np.zeros((H, n))
+        X = np.empty((N + 1, n))
+        bad = sim(P, ops, U, Uc, tk, tc, prog, rows.AT[j], rows.w, rows.sc, run.n_start, run.code, k0, N, Xh, F, X)
+        if bad >= 0:
+            _converged(int(bad), settings(Ts[j]))
+        run_errors(X, REF, OFF[j], R, E[j])
     return E
 
 
