@@ -15,6 +15,17 @@ Each is the median of ``--repeat`` runs, as wall-clock seconds and as CPU second
 child (user + system, from ``resource.getrusage``): on a shared machine the wall time
 includes waiting for a core, the CPU time does not. Run: ``python bench/bench_latency.py``
 (``--quick`` skips the wordlength and run cases).
+
+``--wordlength`` runs only the warm ``sdp wordlength`` case. ``--wordlength-cold`` runs
+only the FIRST ``sdp wordlength examples/short_period.toml`` after installing (empty numba
+and sdpkit caches, a new pair each run; about 30 s a run, so not in run_all's quick or full
+variants), ``--repeat`` times; with ``--baseline REV`` the same command of that git revision
+(``git archive`` of its ``src/`` into a temporary folder) runs interleaved with this tree
+under the same conditions and the ratio this/baseline is printed (issue #17: the cold run
+"not regressed by more than a few seconds" against 0a29548's 31 s). The baseline gets this
+tree's ``sdpkit/_jitcache.py``: revisions before session 6 could hand the study's second
+thread a half-imported loop module on a cold run (AttributeError); the fix changes no
+compiled code.
 """
 # run_all: quick --quick --repeat 3
 # run_all: full
@@ -65,7 +76,14 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="only the import and discretize cases")
     ap.add_argument("--wordlength", action="store_true",
                     help="only the warm sdp wordlength case, --repeat fresh processes (min/median/max printed)")
+    ap.add_argument("--wordlength-cold", action="store_true",
+                    help="only the first sdp wordlength with empty caches, --repeat runs (about 30 s each)")
+    ap.add_argument("--baseline", default=None, metavar="REV",
+                    help="with --wordlength-cold: a git revision run side by side (e.g. 0a29548)")
     args = ap.parse_args()
+    if args.wordlength_cold:
+        wordlength_cold(args.repeat, args.baseline)
+        return
     if args.wordlength:
         wordlength_only(args.repeat)
         return
@@ -127,6 +145,57 @@ def wordlength_only(repeat: int) -> None:
           f"median {w:.3f} max {walls[-1]:.3f} s; cpu min {cpus[0]:.3f} median {c:.3f} max {cpus[-1]:.3f} s; "
           f"target < 2.5 s: {'met' if w < 2.5 else 'missed'} (load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} cores)")
+
+
+def _baseline_tree(rev: str, folder: str) -> str:
+    """``src/`` of git revision ``rev`` in ``folder`` (with this tree's _jitcache.py, see the docstring)."""
+    import shutil
+    import tarfile
+
+    tar = os.path.join(folder, "src.tar")
+    with open(tar, "wb") as fh:
+        subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], stdout=fh, check=True)
+    with tarfile.open(tar) as tf:
+        tf.extractall(folder, filter="data")
+    shutil.copy(ROOT / "src" / "sdpkit" / "_jitcache.py", os.path.join(folder, "src", "sdpkit", "_jitcache.py"))
+    return os.path.join(folder, "src")
+
+
+def wordlength_cold(repeat: int, baseline: str | None) -> None:
+    """The first ``sdp wordlength`` after installing, ``repeat`` times (and the baseline's)."""
+    wl = SDP + ["wordlength", str(ROOT / "examples" / "short_period.toml"), "--quiet"]
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = [("this tree", str(ROOT / "src"))]
+        if baseline:
+            trees.append((baseline, _baseline_tree(baseline, tmp)))
+        runs: dict[str, list[tuple[float, float]]] = {label: [] for label, _ in trees}
+        loads = []
+        for i in range(repeat):
+            for j, (label, src) in enumerate(trees):
+                cache = os.path.join(tmp, f"cache{i}_{j}")
+                env = dict(os.environ, PYTHONPATH=src, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
+                           SDPKIT_CACHE_DIR=os.path.join(cache, "sdpkit"))
+                loads.append(os.getloadavg()[0])
+                runs[label].append(timed(wl, env))
+        med = {}
+        for label, _ in trees:
+            walls, cpus = sorted(w for w, _ in runs[label]), sorted(c for _, c in runs[label])
+            med[label] = (statistics.median(walls), statistics.median(cpus))
+            print(f"sdp wordlength short_period.toml, first run (empty caches), {label}, {repeat} runs: wall min "
+                  f"{walls[0]:.2f} median {med[label][0]:.2f} max {walls[-1]:.2f} s; cpu min {cpus[0]:.2f} median "
+                  f"{med[label][1]:.2f} s")
+        w, c = med["this tree"]
+        extra = {"wall_s": w, "cpu_s": c}
+        if baseline:
+            bw, bc = med[baseline]
+            extra |= {"baseline": baseline, "baseline_wall_s": bw, "baseline_cpu_s": bc, "cpu_ratio": c / bc}
+            print(f"ratio this/{baseline}: wall {w / bw:.3f}, cpu {c / bc:.3f}")
+            result("latency.wordlength_cold_vs_baseline", w / bw, peer=f"the same first run at {baseline}",
+                   target="<= 1.1", unit="time ratio", **extra)
+        else:
+            result("latency.wordlength_cold", w, peer="0a29548's 31 s (seconds, wall)", target="<= 31",
+                   unit="seconds", **extra)
+        print(f"(load average {min(loads):.1f}-{max(loads):.1f} on {os.cpu_count()} cores during the runs)")
 
 
 if __name__ == "__main__":
