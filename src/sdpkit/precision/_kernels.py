@@ -347,7 +347,11 @@ def _sqrt_exact(a, t, emin, emax, sub, sat, mode, r63):
 # lie in the same open interval between two of them. Only then is the error-free
 # transformation needed, and only its sign. (For t <= 26 and format operands, Figueroa's
 # theorem says double rounding to nearest is innocuous outright; the boundary test covers
-# every t <= 53 and any double operands.)
+# every t <= 53 and any double operands.) A result on a boundary that is known to be exact
+# (a product by zero or by a power of two, a sum whose TwoSum error is zero: x * 1.0, x + 0
+# in a directed mode) is its own rounding when it lies in a normal binade of the format:
+# add_scalar / mul_scalar return it without the slow path (the same value the slow path
+# gives; tests/precision/test_precision_ops.py checks it against MPFR).
 _SIGN = np.int64(-9223372036854775807 - 1)
 
 
