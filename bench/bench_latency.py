@@ -34,8 +34,6 @@ compiled code.
 
 from __future__ import annotations
 
-from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
-
 import argparse
 import os
 import resource
@@ -45,6 +43,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _result import result  # bench/_result.py: the RESULT line of bench/run_all.py
 
 ROOT = Path(__file__).resolve().parents[1]
 SDP = [sys.executable, "-c", "import sys; from sdpkit.cli import main; sys.exit(main())"]
@@ -81,6 +81,15 @@ def main() -> None:
     ap.add_argument("--baseline", default=None, metavar="REV",
                     help="with --wordlength-cold: a git revision run side by side (e.g. 0a29548)")
     args = ap.parse_args()
+    if not 1 <= args.repeat <= 100:
+        ap.error(f"--repeat must be 1..100 fresh processes, got {args.repeat}")
+    if args.baseline is not None:
+        if not args.wordlength_cold:
+            ap.error("--baseline goes with --wordlength-cold")
+        ok = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", f"{args.baseline}^{{commit}}"],
+                            capture_output=True).returncode == 0
+        if not ok:
+            ap.error(f"--baseline {args.baseline!r} is not a commit of this repository (e.g. 0a29548)")
     if args.wordlength_cold:
         wordlength_cold(args.repeat, args.baseline)
         return

@@ -537,6 +537,8 @@ def sweep(
     t_final = float(t_final)
     if not math.isfinite(t_final) or t_final <= 0:
         raise ValueError(f"t_final must be a number of seconds > 0, got {t_final}")
+    if meanwhile is not None and not callable(meanwhile):
+        raise TypeError(f"meanwhile must be a function of no arguments or None, got {type(meanwhile).__name__}")
     if max(Ts) * 2 > t_final:
         raise ValueError(f"t_final = {t_final} s is shorter than two of the largest period {max(Ts)} s")
     n_float = t_final / min(Ts) + 1.0
@@ -574,7 +576,8 @@ def sweep(
     else:
         from .executor import map_tasks
 
-        meanwhile() if meanwhile is not None else None
+        if meanwhile is not None:
+            meanwhile()
         payload = (system, tuple((s.label, s.method, dict(s.options)) for s in specs), tuple(sigs), tuple(idx),
                    t_final, reference_method, frame_delay, phase_at)
         out = map_tasks(_period_task, [(payload, T) for T in Ts], executor=executor, journal=journal, stage=stage,

@@ -236,6 +236,14 @@ def test_sweep_meanwhile_runs_once_and_changes_nothing(executor):
     assert repr(hooked.records) == repr(plain.records)
 
 
+def test_sweep_meanwhile_not_callable_is_a_one_line_error():
+    import sdpkit
+    from sdpkit.study import sweep
+
+    with pytest.raises(TypeError, match=r"^meanwhile must be a function of no arguments or None, got str$"):
+        sweep(sdpkit.tf([1.0], [1.0, 1.0]), ["tustin"], [0.1], [{"kind": "step"}], t_final=2.0, meanwhile="now")
+
+
 @needs_fork
 def test_sweep_derive_derives_every_model_in_its_worker_bit_for_bit():
     """``derive=True`` (what the report asks for): the models come back from the forked

@@ -170,14 +170,10 @@ def _regressor_sections(c: Cascade, poles: np.ndarray) -> list[np.ndarray | None
     return out
 
 
-def _free_regressors(c: Cascade, poles: np.ndarray, u: np.ndarray,
-                     sections: list[np.ndarray | None] | None = None) -> np.ndarray:
+def _free_regressors(sections: list[np.ndarray | None], u: np.ndarray) -> np.ndarray:
     """Columns ``(1 - q^-1)^i Nfix(q^-1) / D(q^-1) u``, ``i = 0..NZ'``: the response of
     the free numerator ``(1 - x)^i`` in the difference basis (well conditioned, unlike
-    the shifts ``q^-i``), each by second-order sections (``sections``: those of
-    :func:`_regressor_sections`, computed here when not given)."""
-    if sections is None:
-        sections = _regressor_sections(c, poles)
+    the shifts ``q^-i``), each by its second-order sections (:func:`_regressor_sections`)."""
     V = np.empty((len(u), len(sections)))
     uu = np.ascontiguousarray(u, dtype=float)
     for i, sos in enumerate(sections):
@@ -197,7 +193,7 @@ def _numerator_problem(c: Cascade, theta: np.ndarray, data: _Data):
     ``P gamma - r``, the gain rule ``eq = (g, S)`` and the free numerator ``M gamma``."""
     poles = c.roots(theta)[1]
     sections = _regressor_sections(c, poles)
-    P = np.vstack([s * _free_regressors(c, poles, u, sections) for u, s in zip(data.u, data.scale)])
+    P = np.vstack([s * _free_regressors(sections, u) for u, s in zip(data.u, data.scale)])
     M = _difference_basis(c.n_free_zeros)
     row = _gain_row(c, theta)
     eq = None if row is None else (row[0] @ M, row[1])
