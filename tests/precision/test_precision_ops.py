@@ -204,3 +204,33 @@ def test_exact_results_against_mpfr(fmt, rounding):
             ok = same(got, ref)
             assert ok.all(), (f"{op}: {(~ok).sum()} of {ok.size} differ; a={a[~ok][:3]}, b={b[~ok][:3]}, "
                               f"got={got[~ok][:3]}, mpfr={ref[~ok][:3]}")
+
+
+@pytest.mark.parametrize("fmt", [*FORMATS, custom_format(11, emax=15, subnormals=False)],
+                         ids=lambda f: f"t{f.t}_{f.emin}_{f.emax}_{int(f.subnormals)}")
+@pytest.mark.parametrize("rounding", ["zero", "up", "down"])
+def test_directed_results_on_the_grid_against_mpfr(fmt, rounding):
+    """The directed modes' shortcut for a double result ``s`` that lies on the format's grid
+    but is not exact (every inexact normal result when t = 53): one step off the grid by the
+    error's sign. Built to land there at binade edges: ``2**e`` plus or minus a tail below
+    half an ulp (the step down from a power of two lands on the binade below), products
+    ``(1 + 2**-k)(1 - 2**-k) 2**e = 2**e (1 - 2**-2k)``, both near the format's least normal
+    binade (the step leaves the normal range) and its overflow threshold."""
+    rng = np.random.default_rng(fmt.t * 13 + len(rounding))
+    n = 600
+    top = min(fmt.emax, 1000)
+    e = np.concatenate([rng.integers(-40, 41, n), rng.integers(fmt.emin, fmt.emin + 3, n // 4),
+                        rng.integers(top - 2, top + 1, n // 4)])
+    sgn = rng.choice([-1.0, 1.0], e.size)
+    grid = fmt.round(np.ldexp(sgn * rng.choice([1.0, 1.5, 2.0 - 2.0 ** (1 - fmt.t)], e.size), e))
+    tail = np.ldexp(rng.uniform(0.01, 0.49, e.size) * rng.choice([-1.0, 1.0], e.size), e - fmt.t - rng.integers(0, 30, e.size))
+    with np.errstate(all="ignore"):
+        k = rng.integers(max(1, fmt.t // 2), fmt.t, e.size)
+        x = fmt.round(np.ldexp(1.0 + np.ldexp(1.0, -k), rng.integers(-20, 21, e.size)))
+        y = fmt.round(np.ldexp(sgn * (1.0 - np.ldexp(1.0, -k)), e - np.floor(np.log2(np.abs(x))).astype(int)))
+        for op, (a, b) in {"add": (grid, tail), "sub": (grid, -tail), "mul": (x, y)}.items():
+            got = getattr(fmt, op)(a, b, rounding)
+            ref = mpfr_op(fmt, rounding, op, a, b)
+            ok = same(got, ref)
+            assert ok.all(), (f"{op}: {(~ok).sum()} of {ok.size} differ; a={a[~ok][:3]}, b={b[~ok][:3]}, "
+                              f"got={got[~ok][:3]}, mpfr={ref[~ok][:3]}")

@@ -18,7 +18,7 @@ exact value, is an integer; this also covers the binade edge just below a power 
 where the double below ``x`` is only half an ulp away.
 
 The operations (add, sub, mul, div, sqrt) produce ``x`` and the tail's direction with
-error-free transformations (TwoSum; Dekker's FMA-free TwoProd; the exact residual of a
+error-free transformations (TwoSum; TwoProd by one fused multiply-add; the exact residual of a
 quotient or square root); where an intermediate could underflow or overflow the operands
 are first scaled to [0.5, 2) and the scale goes into ``shift``. They are correctly rounded for
 every format with t <= 53 and every rounding mode except stochastic, whose probability
@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 from numba import int64, njit
+from numba.core import types as _nt
+from numba.extending import intrinsic
 
 NEAREST = 0
 ZERO = 1
@@ -46,7 +48,6 @@ STOCHASTIC = 4
 #: (numba specialises a callee on literal arguments; three copies cost ~2.5 s on a first run)
 _Z = np.int64(0)
 _TWO53 = 9007199254740992.0
-_SPLIT = 134217729.0  # 2**27 + 1, Dekker's splitter for 53-bit doubles
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -237,17 +238,26 @@ def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
     return round_core(x, _Z, _Z, t, emin, emax, sub, sat, mode, r63)
 
 
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``: the FMA instruction where the
+    CPU has one, the C library's correctly rounded ``fma`` where it has not)."""
+    if not all(isinstance(x, _nt.Float) for x in (a, b, c)):
+        return None
+    sig = _nt.float64(_nt.float64, _nt.float64, _nt.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*(context.cast(builder, v, ty, _nt.float64) for v, ty in zip(args, signature.args)))
+
+    return sig, codegen
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _two_prod_err(a, b, p):
-    """The exact error ``a*b - p`` of ``p = RN(a*b)`` (Dekker; no FMA), when neither
-    the split overflows nor the error underflows (the callers make sure)."""
-    c = _SPLIT * a
-    ah = c - (c - a)
-    al = a - ah
-    c = _SPLIT * b
-    bh = c - (c - b)
-    bl = b - bh
-    return ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    """The exact error ``a*b - p`` of ``p = RN(a*b)``, when it does not underflow (the
+    callers make sure): one fused multiply-add, exact because the error is a double
+    (the same value as Dekker's FMA-free TwoProd, which these callers' ranges also allow)."""
+    return _fma(a, b, -p)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -395,6 +405,35 @@ def _pow2(x):
     return (b & _FRAC) == 0 and ((b >> 52) & 0x7FF) != 0
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _off_grid(a, d, grow, step, lo):
+    """Directed rounding of ``s + tail`` for ``s`` on the format's grid (``a = |s|``'s bits, a
+    normal binade of the format, ``d`` the tail's direction, ``grow`` whether the mode rounds
+    ``|s|`` up): the bits of the result's magnitude, or -1 when it leaves the binades at or
+    above ``lo`` (then :func:`round_core` decides). One step down from a power of two lands on
+    the binade below, whose spacing is half: the bit pattern's decrement is that point."""
+    if grow and d > 0:
+        return a + step
+    if not grow and d < 0:
+        return a - step if (a - step) >> 52 >= lo else int64(-1)
+    return a
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _directed_on_grid(s, d, t, emin, emax, sat, mode):
+    """``(True, rounding)`` of ``s + tail`` in a directed mode for ``s`` on the grid in a normal
+    binade of the format (:func:`_on_grid`), ``d`` the tail's direction; ``(False, s)`` when the
+    result leaves the format's normal binades downwards (the slow path then decides)."""
+    u = _bits(s)
+    grow = mode != ZERO and (mode == UP) != (u < 0)
+    a2 = _off_grid(u & _ABS, d, grow, int64(1) << (53 - t), emin + 1023)
+    if a2 < 0:
+        return False, s
+    if (a2 >> 52) > emax + 1023:
+        return True, _overflow(u < 0, t, emax, sat, mode)
+    return True, _from_bits(a2 | (u & _SIGN))
+
+
 @njit(cache=True, error_model="numpy")
 def _settle(s, d, t, emin, emax, sub, sat, mode, r63):
     """Round ``s + tail`` with ``s = RN64(s + tail)`` and ``d`` the tail's direction (as in
@@ -422,10 +461,8 @@ def _settle(s, d, t, emin, emax, sub, sat, mode, r63):
             grow = mode != ZERO and (mode == UP) != (u < 0)
             if rem != 0:
                 a2 = (a + mask) & ~mask if grow else a & ~mask
-            elif grow and d > 0:
-                a2 = a + step
-            elif not grow and d < 0:
-                a2 = a - step if (a - step) >> 52 >= lo else int64(-1)
+            else:
+                a2 = _off_grid(a, d, grow, step, lo)
         if a2 >= 0:
             if (a2 >> 52) > emax + 1023:
                 return _overflow(u < 0, t, emax, sat, mode)
@@ -449,10 +486,14 @@ def add_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     ok, v = _fast(s, t, emin, emax, sat, mode)
     if ok:
         return v
-    if _on_grid(s, t, emin, emax, mode):  # directed modes: exact sums on the grid (x + 0, ...)
+    if _on_grid(s, t, emin, emax, mode):  # directed modes (t = 53: every normal sum), s finite
         bb = s - a
-        if (a - (s - bb)) + (b - bb) == 0.0:  # TwoSum's error: s is exact
+        err = (a - (s - bb)) + (b - bb)  # TwoSum's error, exact
+        if err == 0.0:  # s is exact (x + 0, ...)
             return s
+        ok, v = _directed_on_grid(s, _direction(s, err), t, emin, emax, sat, mode)
+        if ok:
+            return v
     return _add_slow(a, b, s, t, emin, emax, sub, sat, mode, r63)
 
 
@@ -474,8 +515,16 @@ def mul_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
         return v
     if a == 0.0 or b == 0.0:  # an exact zero (or NaN for 0 * inf): the slow path returns p
         return p
-    if (_pow2(a) or _pow2(b)) and _on_grid(p, t, emin, emax, mode):  # x * 1.0 and the like: exact
-        return p
+    if _on_grid(p, t, emin, emax, mode):  # directed modes (t = 53: every normal product)
+        if _pow2(a) or _pow2(b):  # x * 1.0 and the like: exact
+            return p
+        if abs(p) > 1e-290:  # the error does not underflow (p normal in the format: no overflow)
+            err = _two_prod_err(a, b, p)
+            if err == 0.0:
+                return p
+            ok, v = _directed_on_grid(p, _direction(p, err), t, emin, emax, sat, mode)
+            if ok:
+                return v
     return _mul_slow(a, b, p, t, emin, emax, sub, sat, mode, r63)
 
 

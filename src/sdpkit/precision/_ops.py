@@ -127,32 +127,32 @@ def _draw(o):
     return np.int64(0)
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_store(o, a):
     return K.round_scalar(a, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_add(o, a, b):
     return K.add_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_sub(o, a, b):
     return K.add_scalar(a, -b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_mul(o, a, b):
     return K.mul_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_div(o, a, b):
     return K.div_scalar(a, b, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _e_sqrt(o, a):
     return K.sqrt_scalar(a, o.t, o.emin, o.emax, o.subnormals, o.sat, o.mode, _draw(o))
 
@@ -168,23 +168,23 @@ def _mode_kernels(mode: int) -> dict[str, Any]:
     (one per process, not one per mode); LLVM still folds the constant into the fast path."""
     m = np.int64(mode)
 
-    @njit(error_model="numpy")
+    @njit(forceinline=True, error_model="numpy")
     def store(a, t, emin, emax, sub, sat):
         return K.round_scalar(a, t, emin, emax, sub, sat, m, _R0)
 
-    @njit(error_model="numpy")
+    @njit(forceinline=True, error_model="numpy")
     def add(a, b, t, emin, emax, sub, sat):
         return K.add_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
 
-    @njit(error_model="numpy")
+    @njit(forceinline=True, error_model="numpy")
     def mul(a, b, t, emin, emax, sub, sat):
         return K.mul_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
 
-    @njit(error_model="numpy")
+    @njit(forceinline=True, error_model="numpy")
     def div(a, b, t, emin, emax, sub, sat):
         return K.div_scalar(a, b, t, emin, emax, sub, sat, m, _R0)
 
-    @njit(error_model="numpy")
+    @njit(forceinline=True, error_model="numpy")
     def sqrt(a, t, emin, emax, sub, sat):
         return K.sqrt_scalar(a, t, emin, emax, sub, sat, m, _R0)
 
@@ -200,32 +200,32 @@ def _f32(x):
 
 # NativeOps: the dtype a run-time flag (one branch an operation, in small functions that
 # LLVM inlines into the loop; numba types each once, not once a call site)
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_store(f32, a):
     return np.float64(np.float32(a)) if f32 else a
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_add(f32, a, b):
     return np.float64(np.float32(a) + np.float32(b)) if f32 else a + b
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_sub(f32, a, b):
     return np.float64(np.float32(a) - np.float32(b)) if f32 else a - b
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_mul(f32, a, b):
     return np.float64(np.float32(a) * np.float32(b)) if f32 else a * b
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_div(f32, a, b):
     return np.float64(np.float32(a) / np.float32(b)) if f32 else a / b
 
 
-@njit(error_model="numpy")
+@njit(forceinline=True, error_model="numpy")
 def _n_sqrt(f32, a):
     return np.float64(np.sqrt(np.float32(a))) if f32 else math.sqrt(a)
 
