@@ -166,15 +166,16 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                         "aliases": list(m.aliases), "options": {o.name: o.doc for o in m.options},
                         "z_form": m.z_form} for m in ms])
             return
-        from rich.console import Console
         from rich.table import Table
+
+        from .cli import console
 
         t = Table(title="sdpkit methods")
         for c in ("name", "family", "order", "options", "summary"):
             t.add_column(c)
         for m in ms:
             t.add_row(m.name, m.family, "" if m.order is None else str(m.order), ", ".join(o.name for o in m.options), m.summary)
-        Console().print(t)
+        console().print(t)
 
     @app.command("discretize")
     @user_errors
@@ -207,9 +208,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             return
         for w in notes:
             typer.echo(f"warning: {w}", err=True)
-        from rich.console import Console
+        from .cli import console
 
-        Console().print(coefficient_table(f"{m.method} at T = {T:g} s  ({'stable' if m.stable else 'UNSTABLE'})",
+        console().print(coefficient_table(f"{m.method} at T = {T:g} s  ({'stable' if m.stable else 'UNSTABLE'})",
                                           m.num, m.den))
 
     def _sweep_args(system, methods_, periods, signal):
@@ -219,8 +220,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         return s, inp, names, parse_floats(periods, "--periods")
 
     def _print_recommendation(rec):
-        from rich.console import Console
         from rich.table import Table
+
+        from .cli import console
 
         t = Table(title="largest T meeting the budget (" + ", ".join(f"{k} <= {v:g}" for k, v in rec.budget.items()) + ")")
         for c in ("method", "input", "T (s)", "status", *[f"{k} at T" for k in rec.budget]):
@@ -229,7 +231,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             inp = e.input + (f" [{e.channel}]" if e.channel else "")
             t.add_row(e.method, inp, "-" if e.T is None else f"{e.T:.6g}", e.status,
                       *[("-" if e.values.get(k) is None else f"{e.values[k]:.4g}") for k in rec.budget])
-        Console().print(t)
+        console().print(t)
         typer.echo(rec.summary())
 
     @app.command("sweep")
@@ -274,8 +276,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                 out["recommendation"] = rec.as_dict()
             emit_json(out)
             return
-        from rich.console import Console
         from rich.table import Table
+
+        from .cli import console
 
         for w in notes:
             typer.echo(f"warning: {w}", err=True)
@@ -292,7 +295,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             for k, m in enumerate(res.methods):
                 cells = [(f"[red]{f}[/red]" if f else (lev if lev else f"{v:.4g}")) for v, f, lev in zip(tab[k], fl[k], lv[k])]
                 t.add_row(m.label, *cells, res.order_fit(m.label, inp.label, i).describe())
-            Console().print(t)
+            console().print(t)
         if rec is not None:
             _print_recommendation(rec)
 

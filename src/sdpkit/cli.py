@@ -120,6 +120,24 @@ def error_message(exc: BaseException) -> str | None:
     return line
 
 
+#: the width of the printed tables when the output is not a terminal (a file, a pipe):
+#: wide enough that no cell is cut short ("binary…", "2.108e…"), as rich does at its 80
+COLUMNS_OFF_TERMINAL = 200
+
+
+def console() -> Any:
+    """The rich console the commands print their tables to: the terminal's width on a
+    terminal; redirected or piped, :data:`COLUMNS_OFF_TERMINAL` columns (or ``$COLUMNS``)."""
+    import os
+
+    from rich.console import Console
+
+    con = Console()
+    if not con.is_terminal and not os.environ.get("COLUMNS"):
+        con = Console(width=COLUMNS_OFF_TERMINAL)
+    return con
+
+
 def user_errors(func):
     """Decorator for commands: an error of the user's (see :func:`error_message`) becomes
     ``error: ...`` on one line and exit code 2."""

@@ -50,6 +50,20 @@ def test_methods_listing():
     assert "tustin" in names and "sage" in names
 
 
+def test_tables_are_not_cut_when_the_output_is_not_a_terminal(monkeypatch):
+    """Redirected or piped, a table is printed whole (rich's default 80 columns cut cells to
+    "binary…", "2.108e…"); $COLUMNS still rules when set."""
+    from sdpkit.cli import COLUMNS_OFF_TERMINAL, console
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    assert console().width == COLUMNS_OFF_TERMINAL
+    r = runner.invoke(app, ["methods"])
+    assert r.exit_code == 0 and "…" not in r.stdout
+    assert 80 < max(len(line) for line in r.stdout.splitlines()) <= COLUMNS_OFF_TERMINAL
+    monkeypatch.setenv("COLUMNS", "100")
+    assert console().width == 100
+
+
 def test_run_project_writes_report(tmp_path):
     proj = tmp_path / "p.toml"
     proj.write_text("""

@@ -56,10 +56,11 @@ def register_fo(design_app: typer.Typer) -> None:
                                          "b": "the report's eq. 1-2 denominator parameters b_1..b_NP' (per complex "
                                               "pair pi - angle then radius, then -p per real pole)"}})
             return
-        from rich.console import Console
         from rich.table import Table
 
-        con = Console()
+        from ..cli import console
+
+        con = console()
         c = res.cascade
         con.print(f"FO design at T = {T:g} s: NZ = {c.n_zeros}, NP = {c.n_poles}, NCP = {c.n_complex_poles}, "
                   f"r = {res.radius:.6g}{' (poles mapped exactly)' if st.exact_poles else ''}")

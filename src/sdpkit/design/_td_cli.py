@@ -49,10 +49,11 @@ def register_td(design_app: typer.Typer) -> None:
         if json_out:
             emit_json({**res.summary(), "coefficient_order": {"num": DESCENDING_Z, "den": DESCENDING_Z}})
             return
-        from rich.console import Console
         from rich.table import Table
 
-        con = Console()
+        from ..cli import console
+
+        con = console()
         d = res.design
         con.print(coefficient_table(f"td {res.criterion} design for {d.label} at T = {T:g} s ({d.solver})",
                                     d.num, d.den))

@@ -75,8 +75,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
             return
         for w in notes:
             typer.echo(f"warning: {w}", err=True)
-        from rich.console import Console
         from rich.table import Table
+
+        from ..cli import console
 
         t = Table(title=f"worst case over {len(study.points)} points ({study.indices[0]})")
         t.add_column("method")
@@ -88,7 +89,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                 w = study.worst_case(m, T)
                 cells.append(w.flag if w.flag else f"{w.value:.3g} @{w.point}")
             t.add_row(m, *cells)
-        Console().print(t)
+        console().print(t)
         for b in study.budgets:
             where = "" if b.limiting is None else f", limited by point {b.limiting} ({study.points[b.limiting].label()})"
             T_text = "-" if b.T is None else f"{b.T:.6g} s"

@@ -100,10 +100,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         if json_out:
             emit_json(out)
             return
-        from rich.console import Console
         from rich.table import Table
 
-        con = Console()
+        from ..cli import console
+
+        con = console()
         t = Table(title=f"ARSO-{terms} on {model.name}, maneuver {man_name!r}, T = {tuning.T:g} s")
         for c in ("J", "state", "unit", "RMS error", "% of range"):
             t.add_column(c, justify="right" if c in ("RMS error", "% of range") else "left")

@@ -29,10 +29,11 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                                          json_out=project.json_out, out=out, quiet=project.quiet)
         if study is None:
             return
-        from rich.console import Console
         from rich.table import Table
 
-        con = Console()
+        from ..cli import console
+
+        con = console()
         t = Table(title=f"the answer: P processors of {study.target} at the shortest frame they reach")
         for c in ("case", "method", "P", "T (s)", "rate (Hz)", "error sync", "error pipelined", "baseline", "gain"):
             t.add_column(c, justify="left" if c in ("case", "method") else "right")

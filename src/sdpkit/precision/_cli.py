@@ -33,8 +33,9 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
                                          json_out=json_out, out=out, quiet=quiet)
         if study is None:
             return
-        from rich.console import Console
         from rich.table import Table
+
+        from ..cli import console
 
         t = Table(title="word length: least total error per configuration")
         for c in ("method", "format", "rounding", "T_opt (s)", "1/T_opt (Hz)", "error", "minimum in range",
@@ -43,7 +44,7 @@ def register(app: typer.Typer, design_app: typer.Typer) -> None:
         for o in study.optimum:
             t.add_row(o.method, o.format, o.rounding, f"{o.T_opt:.4g}", f"{1 / o.T_opt:.4g}", f"{o.error:.3e}",
                       "yes" if o.interior else "no", f"{o.T_cross:.3g}")
-        con = Console()
+        con = console()
         con.print(t)
         if study.claim is not None:
             cl = study.claim

@@ -405,7 +405,10 @@ def _pow2(x):
     return (b & _FRAC) == 0 and ((b >> 52) & 0x7FF) != 0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+# the helpers of the fast paths below are ``forceinline`` (inlined by LLVM, once compiled),
+# not ``inline="always"`` (numba inlines typed IR at each call site: ~4 s more compilation
+# on a first word-length run, measured)
+@njit(cache=True, forceinline=True, error_model="numpy")
 def _off_grid(a, d, grow, step, lo):
     """Directed rounding of ``s + tail`` for ``s`` on the format's grid (``a = |s|``'s bits, a
     normal binade of the format, ``d`` the tail's direction, ``grow`` whether the mode rounds
@@ -419,7 +422,7 @@ def _off_grid(a, d, grow, step, lo):
     return a
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, forceinline=True, error_model="numpy")
 def _directed_on_grid(s, d, t, emin, emax, sat, mode):
     """``(True, rounding)`` of ``s + tail`` in a directed mode for ``s`` on the grid in a normal
     binade of the format (:func:`_on_grid`), ``d`` the tail's direction; ``(False, s)`` when the

@@ -165,7 +165,10 @@ def _mode_kernels(mode: int) -> dict[str, Any]:
     ops tuple, no random state): the rounding kernels' branches on the mode fold away.
     The mode and the (unused) random bits enter as plain int64 values, not literals, so
     the slow paths the fast ones call are the kernels' shared, disk-cached compilations
-    (one per process, not one per mode); LLVM still folds the constant into the fast path."""
+    (one per process, not one per mode); LLVM still folds the constant into the fast path.
+    ``forceinline``: LLVM inlines each operation's fast path into the compiled loop (an
+    operation cost a call, about 40 % of an emulated run); numba's own ``inline="always"``
+    would inline them as typed IR at every call site of the loop, minutes of compilation."""
     m = np.int64(mode)
 
     @njit(forceinline=True, error_model="numpy")
