@@ -16,7 +16,9 @@ child (user + system, from ``resource.getrusage``): on a shared machine the wall
 includes waiting for a core, the CPU time does not. Run: ``python bench/bench_latency.py``
 (``--quick`` skips the wordlength and run cases).
 
-``--wordlength`` runs only the warm ``sdp wordlength`` case. ``--wordlength-cold`` runs
+``--wordlength`` runs only the warm ``sdp wordlength`` case; with ``--baseline REV``, that
+revision's warm run interleaved with this tree's (each with its own caches) and the ratio
+of the medians (the host's speed drifts by 1.5x over minutes). ``--wordlength-cold`` runs
 only the FIRST ``sdp wordlength examples/short_period.toml`` after installing (empty numba
 and sdpkit caches, a new pair each run; about 30 s a run, so not in run_all's quick or full
 variants), ``--repeat`` times; with ``--baseline REV`` the same command of that git revision
@@ -79,13 +81,13 @@ def main() -> None:
     ap.add_argument("--wordlength-cold", action="store_true",
                     help="only the first sdp wordlength with empty caches, --repeat runs (about 30 s each)")
     ap.add_argument("--baseline", default=None, metavar="REV",
-                    help="with --wordlength-cold: a git revision run side by side (e.g. 0a29548)")
+                    help="with --wordlength or --wordlength-cold: a git revision run side by side (e.g. 0a29548)")
     args = ap.parse_args()
     if not 1 <= args.repeat <= 100:
         ap.error(f"--repeat must be 1..100 fresh processes, got {args.repeat}")
     if args.baseline is not None:
-        if not args.wordlength_cold:
-            ap.error("--baseline goes with --wordlength-cold")
+        if not (args.wordlength_cold or args.wordlength):
+            ap.error("--baseline goes with --wordlength or --wordlength-cold")
         ok = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--quiet", f"{args.baseline}^{{commit}}"],
                             capture_output=True).returncode == 0
         if not ok:
@@ -94,7 +96,10 @@ def main() -> None:
         wordlength_cold(args.repeat, args.baseline)
         return
     if args.wordlength:
-        wordlength_only(args.repeat)
+        if args.baseline:
+            wordlength_warm_vs(args.repeat, args.baseline)
+        else:
+            wordlength_only(args.repeat)
         return
     env = dict(os.environ)
     rows: list[tuple[str, float, float, str]] = []
@@ -154,6 +159,38 @@ def wordlength_only(repeat: int) -> None:
           f"median {w:.3f} max {walls[-1]:.3f} s; cpu min {cpus[0]:.3f} median {c:.3f} max {cpus[-1]:.3f} s; "
           f"target < 2.5 s: {'met' if w < 2.5 else 'missed'} (load average {os.getloadavg()[0]:.1f} on "
           f"{os.cpu_count()} cores)")
+
+
+def wordlength_warm_vs(repeat: int, baseline: str) -> None:
+    """The warm ``sdp wordlength`` of this tree and of ``baseline``, interleaved (the order
+    alternating run by run), each tree with its own numba and sdpkit caches filled by one
+    untimed run: the host's speed drifts over minutes, the ratio of the medians does not."""
+    wl = SDP + ["wordlength", str(ROOT / "examples" / "short_period.toml"), "--quiet"]
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = [("this tree", str(ROOT / "src")), (baseline, _baseline_tree(baseline, tmp))]
+        envs = [dict(os.environ, PYTHONPATH=src, NUMBA_CACHE_DIR=os.path.join(tmp, f"numba{j}"),
+                     SDPKIT_CACHE_DIR=os.path.join(tmp, f"sdpkit{j}")) for j, (_, src) in enumerate(trees)]
+        for env in envs:
+            timed(wl, env)
+        runs: list[list[tuple[float, float]]] = [[], []]
+        loads = []
+        for i in range(repeat):
+            for j in ((0, 1) if i % 2 == 0 else (1, 0)):
+                loads.append(os.getloadavg()[0])
+                runs[j].append(timed(wl, envs[j]))
+    med = []
+    for (label, _), rs in zip(trees, runs):
+        walls, cpus = sorted(w for w, _ in rs), sorted(c for _, c in rs)
+        med.append((statistics.median(walls), statistics.median(cpus)))
+        print(f"sdp wordlength short_period.toml (warm), {label}, {repeat} fresh processes: wall min {walls[0]:.3f} "
+              f"median {med[-1][0]:.3f} max {walls[-1]:.3f} s; cpu median {med[-1][1]:.3f} s")
+    (w, c), (bw, bc) = med
+    print(f"ratio this/{baseline}: wall {w / bw:.3f}, cpu {c / bc:.3f}; this tree {w:.3f} s against the target "
+          f"< 2.5 s: {'met' if w < 2.5 else 'missed'} (load average {min(loads):.1f}-{max(loads):.1f} on "
+          f"{os.cpu_count()} cores)")
+    result("latency.wordlength_warm_vs_baseline", w / bw, peer=f"the same warm run at {baseline}", target="< 1",
+           unit="time ratio", wall_s=w, cpu_s=c, baseline=baseline, baseline_wall_s=bw, baseline_cpu_s=bc,
+           cpu_ratio=c / bc)
 
 
 def _baseline_tree(rev: str, folder: str) -> str:
