@@ -23,7 +23,7 @@ from numba import njit
 CACHE = False  # the generated copy (sdpkit.precision._loop) is cached on disk
 
 
-@njit(cache=CACHE, forceinline=True, error_model="numpy")
+@njit(cache=CACHE, error_model="numpy")
 def _lin_deriv(P, x, u, t, ops, out):
     """``out = A x + B u`` row by row, left to right, ``B u`` last; every operation via ops."""
     A, B = P
