@@ -375,15 +375,18 @@ def _fast(s, t, emin, emax, sat, mode):
     mask = (int64(1) << sh) - 1
     rem = a & mask
     half = (mask + 1) >> 1
-    ok = mode != STOCHASTIC and ef != 0 and ef >= emin + 1023 and ef <= emax + 1023
-    # nearest: not a midpoint (t = 53: RN64 is the answer); directed: not on the grid
-    ok = ok and ((rem != half or sh == 0) if mode == NEAREST else rem != 0)
+    # a normal binade of the double and of the format: one unsigned range test (lo >= 1)
+    lo = max(emin + 1023, 1)
+    ok = mode != STOCHASTIC and np.uint64(ef - lo) <= np.uint64(emax + 1023 - lo)
+    # nearest: not a midpoint (t = 53: RN64 is the answer, no remainder equals -1);
+    # directed: not on the grid
+    ok = ok and (rem != (half if sh > 0 else int64(-1)) if mode == NEAREST else rem != 0)
     down = mode == ZERO or (mode == UP) == (u < 0)
     inc = half if mode == NEAREST else (int64(0) if down else mask)
-    a2 = (a + inc) & ~mask
-    big = (a2 >> 52) > emax + 1023
-    r = _from_bits(a2 | (u & _SIGN))
-    if ok and big:
+    # the increment on the signed pattern rounds the magnitude (a carry reaches the exponent
+    # field at most, never the sign: ef <= 2046)
+    r = _from_bits((u + inc) & ~mask)
+    if ok and ((a + inc) & ~mask) >> 52 > emax + 1023:
         r = _overflow(u < 0, t, emax, sat, mode)
     return ok, (r if ok else s)
 
