@@ -24,7 +24,6 @@ import numpy as np
 
 from .._repr import notebook_repr
 from . import _kernels as K
-from . import _vector as V
 
 __all__ = [
     "Format",
@@ -216,7 +215,7 @@ class Format:
         flat = arr.ravel()
         out = np.empty_like(flat)
         rnd = _random63(rng, flat.size, code)
-        V.round_array(flat.view(np.int64), out.view(np.int64), *self.params, code, rnd)
+        K.round_array(flat.view(np.int64), out.view(np.int64), *self.params, code, rnd)
         if arr.ndim == 0:
             return float(out[0])
         return out.reshape(arr.shape)
@@ -240,7 +239,7 @@ class Format:
         code = rounding_code(rounding)
         out = np.empty(fa.size, dtype=np.float64)
         rnd = _random63(rng, fa.size, code)
-        V.binop_array(op, fa, fb, out, *self.params, code, rnd)
+        K.binop_array(op, fa, fb, out, *self.params, code, rnd)
         if len(shape) == 0:
             return float(out[0])
         return out.reshape(shape)
@@ -268,7 +267,7 @@ class Format:
         code = rounding_code(rounding)
         out = np.empty_like(flat)
         rnd = _random63(rng, flat.size, code)
-        V.sqrt_array(flat, out, *self.params, code, rnd)
+        K.sqrt_array(flat, out, *self.params, code, rnd)
         if A.ndim == 0:
             return float(out[0])
         return out.reshape(A.shape)

@@ -1,32 +1,20 @@
-"""Compiled rounding kernels: one correctly rounded conversion, and the arithmetic built on it.
+"""Compiled rounding kernels: one correctly rounded conversion, and the arithmetic built on it
+(the algorithm: docs/precision.md, "What is exact"). Values are float64 in and out, on the
+format's grid. A format is ``(t, emin, emax, sub, sat)``: significand bits (leading bit
+included), exponent range, subnormals (1/0), saturation on overflow (1/0); the rounding mode
+an integer code (:data:`NEAREST` ... :data:`STOCHASTIC`).
 
-Everything here works on float64 values and returns float64 values that lie on the
-target format's grid. A format is passed as five integers
-``(t, emin, emax, sub, sat)``: significand bits (leading bit included), exponent range,
-subnormals on (1) or off (0), saturate on overflow (1) or overflow to infinity (0).
-The rounding mode is an integer code (:data:`NEAREST` ... :data:`STOCHASTIC`).
+:func:`round_core` rounds ``(x + tail) * 2**shift`` with ``x = RN64(x + tail)`` knowing only
+the tail's direction ``d`` (+1 when it increases ``|x|``, -1, 0): enough for every t <= 53
+(the midpoint of two doubles, an integer on a significand two bits longer, stands in for the
+exact value). add/sub/mul/div/sqrt get ``x`` and ``d`` from error-free transformations
+(TwoSum; TwoProd by one fused multiply-add; exact residuals), scaling extreme operands to
+[0.5, 2): correctly rounded for t <= 53 in every mode but stochastic, whose probability comes
+from that stand-in (off by at most 2**(t-54)). Random bits are 63-bit integers (an array for
+the array drivers, a SplitMix64 state in simulations); no global random state.
 
-The core, :func:`round_core`, rounds the exact value ``(x + tail) * 2**shift`` where
-``x = RN64(x + tail)`` and only the *direction* of the tail is known (``d`` = +1 when it
-increases ``|x|``, -1 when it decreases it, 0 when there is no tail). That is all a
-correct rounding to ``t <= 53`` bits needs: the exact value lies strictly between two
-consecutive doubles, no point of the target grid lies strictly between them, and the
-only case where the exact position matters (a grid midpoint strictly between them, which
-happens for t = 53 only) is decided by ``x = RN64(v)`` itself. The double's significand
-is extended by two bits so that the midpoint of the two doubles, which stands in for the
-exact value, is an integer; this also covers the binade edge just below a power of two,
-where the double below ``x`` is only half an ulp away.
-
-The operations (add, sub, mul, div, sqrt) produce ``x`` and the tail's direction with
-error-free transformations (TwoSum; TwoProd by one fused multiply-add; the exact residual of a
-quotient or square root); where an intermediate could underflow or overflow the operands
-are first scaled to [0.5, 2) and the scale goes into ``shift``. They are correctly rounded for
-every format with t <= 53 and every rounding mode except stochastic, whose probability
-is computed from that midpoint stand-in (off by at most 2**(t-54)) for inexact operations.
-
-Randomness (stochastic rounding) enters as 63-bit non-negative integers: an array for the
-vectorized conversions, a SplitMix64 state (one uint64 in an array) for the scalar ops
-used inside compiled simulations. There is no global random state.
+One module on purpose: numba's disk cache checks only a function's own file, and the array
+drivers at the end inline the scalar kernels (``_loop``'s loops are keyed by this file's hash).
 """
 
 from __future__ import annotations
@@ -44,10 +32,8 @@ UP = 2
 DOWN = 3
 STOCHASTIC = 4
 
-#: a typed zero for the calls of round_core: a literal 0 would compile another copy of it
-#: (numba specialises a callee on literal arguments; three copies cost ~2.5 s on a first run)
+#: a typed zero for round_core's calls (a literal 0 compiles another copy: ~2.5 s for three)
 _Z = np.int64(0)
-_TWO53 = 9007199254740992.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -126,11 +112,8 @@ def _compose(neg, K, q):
 
 @njit(cache=True, error_model="numpy")
 def round_core(x, d, shift, t, emin, emax, sub, sat, mode, r63):
-    """Round ``(x + tail) * 2**shift`` to the format; ``x`` finite and non-zero.
-
-    ``d`` is the direction of the tail relative to ``|x|`` (see the module docstring) and
-    ``r63`` a uniform random integer in [0, 2**63) used by stochastic rounding only.
-    """
+    """Round ``(x + tail) * 2**shift`` to the format; ``x`` finite and non-zero, ``d`` the
+    tail's direction (module text), ``r63`` uniform in [0, 2**63) (stochastic rounding only)."""
     u = _bits(x)
     neg = u < 0
     a = u & _ABS
@@ -240,8 +223,7 @@ def round_scalar(x, t, emin, emax, sub, sat, mode, r63):
 
 @intrinsic
 def _fma(typingctx, a, b, c):
-    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``: the FMA instruction where the
-    CPU has one, the C library's correctly rounded ``fma`` where it has not)."""
+    """``a * b + c`` rounded once (``llvm.fma.f64``: the FMA instruction, or libm's ``fma``)."""
     if not all(isinstance(x, _nt.Float) for x in (a, b, c)):
         return None
     sig = _nt.float64(_nt.float64, _nt.float64, _nt.float64)
@@ -254,9 +236,8 @@ def _fma(typingctx, a, b, c):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _two_prod_err(a, b, p):
-    """The exact error ``a*b - p`` of ``p = RN(a*b)``, when it does not underflow (the
-    callers make sure): one fused multiply-add, exact because the error is a double
-    (the same value as Dekker's FMA-free TwoProd, which these callers' ranges also allow)."""
+    """The exact error ``a*b - p`` of ``p = RN(a*b)`` when it does not underflow (the callers'
+    ranges): one fused multiply-add, exact as the error is a double (Dekker's value too)."""
     return _fma(a, b, -p)
 
 
@@ -351,17 +332,11 @@ def _sqrt_exact(a, t, emin, emax, sub, sat, mode, r63):
 
 
 # ---------------------------------------------------------------- the fast front end
-# RN64(v), the double nearest the exact result v, rounds to the same format value as v
-# unless it lies exactly on a rounding boundary of the format (a grid point for the
-# directed modes, a midpoint for nearest): the boundaries are doubles, so v and RN64(v)
-# lie in the same open interval between two of them. Only then is the error-free
-# transformation needed, and only its sign. (For t <= 26 and format operands, Figueroa's
-# theorem says double rounding to nearest is innocuous outright; the boundary test covers
-# every t <= 53 and any double operands.) A result on a boundary that is known to be exact
-# (a product by zero or by a power of two, a sum whose TwoSum error is zero: x * 1.0, x + 0
-# in a directed mode) is its own rounding when it lies in a normal binade of the format:
-# add_scalar / mul_scalar return it without the slow path (the same value the slow path
-# gives; tests/precision/test_precision_ops.py checks it against MPFR).
+# RN64(v) rounds to the same format value as the exact v unless it lies on a rounding boundary
+# of the format (a grid point for the directed modes, a midpoint for nearest): the boundaries
+# are doubles. Only then is the error-free transformation needed, and only its sign. A result
+# on a boundary known to be exact (x * 2**k, x * 0, a zero TwoSum error) in a normal binade of
+# the format is its own rounding (tests/precision/test_precision_ops.py checks all against MPFR).
 _SIGN = np.int64(-9223372036854775807 - 1)
 
 
@@ -375,16 +350,13 @@ def _fast(s, t, emin, emax, sat, mode):
     mask = (int64(1) << sh) - 1
     rem = a & mask
     half = (mask + 1) >> 1
-    # a normal binade of the double and of the format: one unsigned range test (lo >= 1)
-    lo = max(emin + 1023, 1)
+    lo = max(emin + 1023, 1)  # a normal binade of the double and the format: one unsigned test
     ok = mode != STOCHASTIC and np.uint64(ef - lo) <= np.uint64(emax + 1023 - lo)
-    # nearest: not a midpoint (t = 53: RN64 is the answer, no remainder equals -1);
-    # directed: not on the grid
+    # nearest: not a midpoint (t = 53: no remainder is -1, RN64 is it); directed: off the grid
     ok = ok and (rem != (half if sh > 0 else int64(-1)) if mode == NEAREST else rem != 0)
     down = mode == ZERO or (mode == UP) == (u < 0)
     inc = half if mode == NEAREST else (int64(0) if down else mask)
-    # the increment on the signed pattern rounds the magnitude (a carry reaches the exponent
-    # field at most, never the sign: ef <= 2046)
+    # the increment on the signed pattern rounds the magnitude (no carry reaches the sign)
     r = _from_bits((u + inc) & ~mask)
     if ok and ((a + inc) & ~mask) >> 52 > emax + 1023:
         r = _overflow(u < 0, t, emax, sat, mode)
@@ -396,8 +368,8 @@ def _on_grid(s, t, emin, emax, mode):
     """``s`` a format value in a normal binade of the format, mode not stochastic: then an
     exact result ``s`` rounds to ``s`` in every mode (what the slow paths return for it)."""
     a = _bits(s) & _ABS
-    ef = a >> 52
-    return (mode != STOCHASTIC and ef != 0 and ef >= emin + 1023 and ef <= emax + 1023
+    lo = max(emin + 1023, 1)  # a normal double too: one unsigned range test, as in _fast
+    return (mode != STOCHASTIC and np.uint64((a >> 52) - lo) <= np.uint64(emax + 1023 - lo)
             and (a & ((int64(1) << (53 - t)) - 1)) == 0)
 
 
@@ -408,28 +380,26 @@ def _pow2(x):
     return (b & _FRAC) == 0 and ((b >> 52) & 0x7FF) != 0
 
 
-# the helpers of the fast paths below are ``forceinline`` (inlined by LLVM, once compiled),
-# not ``inline="always"`` (numba inlines typed IR at each call site: ~4 s more compilation
-# on a first word-length run, measured)
+# forceinline (LLVM inlines them, compiled once), not inline="always" (numba's typed IR at
+# every call site: ~4 s more compilation on a first word-length run, measured)
 @njit(cache=True, forceinline=True, error_model="numpy")
 def _off_grid(a, d, grow, step, lo):
-    """Directed rounding of ``s + tail`` for ``s`` on the format's grid (``a = |s|``'s bits, a
-    normal binade of the format, ``d`` the tail's direction, ``grow`` whether the mode rounds
-    ``|s|`` up): the bits of the result's magnitude, or -1 when it leaves the binades at or
-    above ``lo`` (then :func:`round_core` decides). One step down from a power of two lands on
-    the binade below, whose spacing is half: the bit pattern's decrement is that point."""
-    if grow and d > 0:
-        return a + step
-    if not grow and d < 0:
-        return a - step if (a - step) >> 52 >= lo else int64(-1)
-    return a
+    """Directed rounding of ``s + tail``, ``s`` on the grid in a normal binade (``a``: |s|'s bits,
+    ``grow``: the mode rounds |s| up): the result's magnitude bits, or -1 below binade ``lo``
+    (round_core decides). A step down from 2**e is the binade below's point: the decrement."""
+    # branch-free in d (the sign of a rounding error: a branch on it is mispredicted half the time)
+    up = int64(grow) & int64(d > 0)
+    down = (int64(1) - int64(grow)) & int64(d < 0)
+    a2 = a + (up - down) * step
+    if down & int64((a2 >> 52) < lo):
+        return int64(-1)
+    return a2
 
 
 @njit(cache=True, forceinline=True, error_model="numpy")
 def _directed_on_grid(s, d, t, emin, emax, sat, mode):
-    """``(True, rounding)`` of ``s + tail`` in a directed mode for ``s`` on the grid in a normal
-    binade of the format (:func:`_on_grid`), ``d`` the tail's direction; ``(False, s)`` when the
-    result leaves the format's normal binades downwards (the slow path then decides)."""
+    """``(True, rounding)`` of ``s + tail`` in a directed mode, ``s`` as :func:`_on_grid` says;
+    ``(False, s)`` when the result leaves the format's normal binades downwards."""
     u = _bits(s)
     grow = mode != ZERO and (mode == UP) != (u < 0)
     a2 = _off_grid(u & _ABS, d, grow, int64(1) << (53 - t), emin + 1023)
@@ -557,3 +527,73 @@ def sqrt_scalar(a, t, emin, emax, sub, sat, mode, r63):
 def sub_scalar(a, b, t, emin, emax, sub, sat, mode, r63):
     """Correctly rounded ``a - b``."""
     return add_scalar(a, -b, t, emin, emax, sub, sat, mode, r63)
+
+
+# ---------------------------------------------------------------- vectorized drivers
+
+
+@njit(cache=True, error_model="numpy")
+def round_array(xb, ob, t, emin, emax, sub, sat, mode, rnd):
+    """``ob[i] = bits(round(x[i]))`` on the int64 views of float64 arrays; ``rnd``: a 63-bit
+    random integer per element (stochastic) or a length-1 dummy. Normal binades of the format
+    are rounded on the bit pattern (a carry into the exponent is the binade change); the rest
+    through :func:`round_core`."""
+    sh = 53 - t
+    mask = (int64(1) << sh) - 1
+    keep = ~mask
+    half_m1 = mask >> 1
+    lo = emin + 1023
+    hi = emax + 1023
+    sign = np.int64(-9223372036854775807 - 1)
+    for i in range(xb.size):
+        u = xb[i]
+        a = u & _ABS
+        ef = a >> 52
+        if ef >= lo and ef <= hi:
+            if sh == 0:
+                ob[i] = u
+                continue
+            neg = u < 0
+            if mode == NEAREST:
+                a2 = (a + half_m1 + (((a >> sh) & 1) | int64(t == 1))) & keep
+            elif mode == ZERO:
+                a2 = a & keep
+            elif mode == UP:
+                a2 = a & keep if neg else (a + mask) & keep
+            elif mode == DOWN:
+                a2 = (a + mask) & keep if neg else a & keep
+            else:
+                a2 = (a + (rnd[i] >> (63 - sh))) & keep
+            if (a2 >> 52) > hi:
+                ob[i] = _bits(_overflow(neg, t, emax, sat, mode))
+            else:
+                ob[i] = (u & sign) | a2
+        elif ef == 2047 or a == 0:
+            ob[i] = u
+        else:
+            r = rnd[i] if mode == STOCHASTIC else int64(0)
+            ob[i] = _bits(round_core(_from_bits(u), _Z, _Z, t, emin, emax, sub, sat, mode, r))
+
+
+@njit(cache=True, error_model="numpy")
+def binop_array(op, a, b, out, t, emin, emax, sub, sat, mode, rnd):
+    """Element-wise correctly rounded op: 0 add, 1 sub, 2 mul, 3 div."""
+    stoch = mode == STOCHASTIC
+    for i in range(a.size):
+        r = rnd[i] if stoch else int64(0)
+        if op == 0:
+            out[i] = add_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        elif op == 1:
+            out[i] = sub_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        elif op == 2:
+            out[i] = mul_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+        else:
+            out[i] = div_scalar(a[i], b[i], t, emin, emax, sub, sat, mode, r)
+
+
+@njit(cache=True, error_model="numpy")
+def sqrt_array(a, out, t, emin, emax, sub, sat, mode, rnd):
+    stoch = mode == STOCHASTIC
+    for i in range(a.size):
+        r = rnd[i] if stoch else int64(0)
+        out[i] = sqrt_scalar(a[i], t, emin, emax, sub, sat, mode, r)

@@ -21,7 +21,6 @@ from .. import integration as integ
 from .._validate import positive_number
 from ..integration import PredictorCorrector, RungeKutta
 from . import _kernels as K
-from . import _vector as V
 
 __all__ = ["get_integrator", "integrators", "operator_integrator", "input_samples", "method_arrays", "program", "Storage",
            "mix63"]
@@ -166,7 +165,7 @@ class Storage:
             return np.ascontiguousarray(a.astype(self.dtype).astype(np.float64))
         flat = a.ravel()
         out = np.empty_like(flat)
-        V.round_array(flat.view(np.int64), out.view(np.int64), *self.params, self.code, rnd)
+        K.round_array(flat.view(np.int64), out.view(np.int64), *self.params, self.code, rnd)
         return out.reshape(a.shape)
 
     def _bits(self, key: int, index: np.ndarray) -> np.ndarray:
