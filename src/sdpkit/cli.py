@@ -126,15 +126,20 @@ COLUMNS_OFF_TERMINAL = 200
 
 
 def console() -> Any:
-    """The rich console the commands print their tables to: the terminal's width on a
-    terminal; redirected or piped, :data:`COLUMNS_OFF_TERMINAL` columns (or ``$COLUMNS``)."""
+    """The rich console the commands print their tables to: ``$COLUMNS`` columns when it is
+    a positive integer, else the terminal's width on a terminal and, redirected or piped,
+    :data:`COLUMNS_OFF_TERMINAL` (rich would print nothing at ``COLUMNS=0``, 80 at ``abc``)."""
     import os
+    import shutil
 
     from rich.console import Console
 
-    con = Console()
-    if not con.is_terminal and not os.environ.get("COLUMNS"):
-        con = Console(width=COLUMNS_OFF_TERMINAL)
+    cols = os.environ.get("COLUMNS", "").strip()
+    if cols.isdigit() and int(cols) > 0:
+        return Console(width=int(cols))
+    con = Console(width=COLUMNS_OFF_TERMINAL)
+    if con.is_terminal:
+        con = Console(width=shutil.get_terminal_size().columns)
     return con
 
 

@@ -62,6 +62,11 @@ def test_tables_are_not_cut_when_the_output_is_not_a_terminal(monkeypatch):
     assert 80 < max(len(line) for line in r.stdout.splitlines()) <= COLUMNS_OFF_TERMINAL
     monkeypatch.setenv("COLUMNS", "100")
     assert console().width == 100
+    for bad in ("0", "-5", "abc", ""):  # not a width: the default off a terminal (rich prints nothing at 0)
+        monkeypatch.setenv("COLUMNS", bad)
+        assert console().width == COLUMNS_OFF_TERMINAL, bad
+        r = runner.invoke(app, ["methods"])
+        assert r.exit_code == 0 and "zoh" in r.stdout and "…" not in r.stdout, bad
 
 
 def test_run_project_writes_report(tmp_path):
