@@ -166,9 +166,9 @@ def _mode_kernels(mode: int) -> dict[str, Any]:
     The mode and the (unused) random bits enter as plain int64 values, not literals, so
     the slow paths the fast ones call are the kernels' shared, disk-cached compilations
     (one per process, not one per mode); LLVM still folds the constant into the fast path.
-    ``forceinline``: LLVM inlines each operation's fast path into the compiled loop (an
-    operation cost a call, about 40 % of an emulated run); numba's own ``inline="always"``
-    would inline them as typed IR at every call site of the loop, minutes of compilation."""
+    ``forceinline``: LLVM inlines each operation's fast path into the compiled loop (as a
+    call, an operation cost a third of an emulated run: euler/sdp23 299 -> 198 ns a step);
+    numba's own ``inline="always"`` inlines typed IR at every call site: minutes to compile."""
     m = np.int64(mode)
 
     @njit(forceinline=True, error_model="numpy")

@@ -9,8 +9,9 @@ arithmetic, the storage and the input samples exactly as
 :func:`~sdpkit.precision.simulate_linear` does for a step input, runs the compiled loop
 of ``simulate_linear`` itself (one call a step, a few microseconds of dispatch) and forms
 the error measure of :func:`~sdpkit.precision._study.error_measure` in compiled code
-(``run_errors``: the same sums in the same order, one compilation for every arithmetic). So the numbers are those of ``simulate_linear``
-+ ``error_measure`` run by run, bit for bit (tests/precision/test_precision_studyrun.py),
+(``run_errors``: the same sums in the same order, one compilation for every arithmetic).
+So the numbers are those of ``simulate_linear`` + ``error_measure`` run by run, bit for
+bit (tests/precision/test_precision_studyrun.py),
 without ~1 ms of Python a run. Stochastic rounding keeps the run-by-run path (its random
 streams are keyed by each run).
 
